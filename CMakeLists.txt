@@ -1,0 +1,70 @@
+cmake_minimum_required(VERSION 3.18...3.31)
+
+# One version number, in version.hpp.
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/cpp/include/sphcore/version.hpp" _sphcore_version_line
+     REGEX "^#define SPHCORE_VERSION \"[0-9.]+\"")
+string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" _sphcore_version "${_sphcore_version_line}")
+project(sphcore VERSION ${_sphcore_version} LANGUAGES CXX)
+
+if(DEFINED SKBUILD)
+  set(_sphcore_python_default ON)
+else()
+  set(_sphcore_python_default OFF)
+endif()
+option(SPHCORE_BUILD_PYTHON "Build the Python extension sphcore._core" ${_sphcore_python_default})
+option(SPHCORE_INSTALL "Install the headers and the CMake package" ON)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
+include(sphcoreFindEigen)
+sphcore_find_eigen()
+
+# The header-only library: plain C++17 + Eigen, no Python.
+add_library(sphcore INTERFACE)
+add_library(sphcore::sphcore ALIAS sphcore)
+target_include_directories(sphcore INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
+                                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(sphcore INTERFACE cxx_std_17)
+target_link_libraries(sphcore INTERFACE Eigen3::Eigen)
+
+if(SPHCORE_BUILD_PYTHON)
+  # Inside the wheel everything lives below the package folder, so that sphcore.get_include()
+  # and sphcore.get_cmake_dir() can point at it.
+  set(_sphcore_prefix "sphcore/")
+else()
+  set(_sphcore_prefix "")
+endif()
+set(SPHCORE_INSTALL_INCLUDEDIR "${_sphcore_prefix}${CMAKE_INSTALL_INCLUDEDIR}")
+set(SPHCORE_INSTALL_CMAKEDIR "${_sphcore_prefix}${CMAKE_INSTALL_DATADIR}/cmake/sphcore")
+
+if(SPHCORE_INSTALL)
+  include(CMakePackageConfigHelpers)
+  install(DIRECTORY cpp/include/sphcore DESTINATION ${SPHCORE_INSTALL_INCLUDEDIR})
+  install(TARGETS sphcore EXPORT sphcoreTargets INCLUDES DESTINATION ${SPHCORE_INSTALL_INCLUDEDIR})
+  install(EXPORT sphcoreTargets NAMESPACE sphcore:: DESTINATION ${SPHCORE_INSTALL_CMAKEDIR})
+  configure_package_config_file(cmake/sphcoreConfig.cmake.in "${CMAKE_CURRENT_BINARY_DIR}/sphcoreConfig.cmake"
+                                INSTALL_DESTINATION ${SPHCORE_INSTALL_CMAKEDIR})
+  write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/sphcoreConfigVersion.cmake"
+                                   COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+  install(FILES "${CMAKE_CURRENT_BINARY_DIR}/sphcoreConfig.cmake" "${CMAKE_CURRENT_BINARY_DIR}/sphcoreConfigVersion.cmake"
+                cmake/sphcoreFindEigen.cmake
+          DESTINATION ${SPHCORE_INSTALL_CMAKEDIR})
+endif()
+
+if(SPHCORE_BUILD_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+  find_package(OpenMP COMPONENTS CXX)
+
+  pybind11_add_module(_core MODULE
+    python/bindings/module.cpp
+    python/bindings/register_kernels.cpp)
+  target_link_libraries(_core PRIVATE sphcore::sphcore)
+  if(OpenMP_CXX_FOUND)
+    target_link_libraries(_core PRIVATE OpenMP::OpenMP_CXX)
+  endif()
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(_core PRIVATE -Wall -Wextra)
+  endif()
+  install(TARGETS _core DESTINATION sphcore)
+endif()

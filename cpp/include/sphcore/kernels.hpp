@@ -1,0 +1,599 @@
+// SPH weight functions (kernels).
+//
+// Convention, one for every kernel:  W(x, h) = sigma_D / h^D * f(q),  q = |x| / h,
+// with compact support q <= radius(). sigma_D normalises W to unit integral over R^D; it is derived
+// at construction (closed form where one exists, otherwise Gauss-Legendre quadrature), never typed
+// in from a table.
+//
+// Every kernel is a stateless value type (its parameters are members), templated on the scalar
+// type. The shape f and its q-derivatives df, d2f take the dimension as a template argument, since
+// the Wendland functions differ in 1D; the others ignore it. One-sided conventions: at q = 0 the
+// right-sided value, at an interior knot and at q = radius() the piece on the left; f = 0 beyond.
+//
+// Thread safety: kernel objects are immutable after construction; every const member may be called
+// concurrently.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "sphcore/detail/quadrature.hpp"
+#include "sphcore/types.hpp"
+
+namespace sphcore {
+
+inline constexpr double pi = 3.141592653589793238462643383279502884;
+
+/// Surface of the unit sphere in D dimensions: 2, 2 pi, 4 pi.
+constexpr double unit_sphere_surface(int dim) { return dim == 1 ? 2.0 : (dim == 2 ? 2.0 * pi : 4.0 * pi); }
+
+/// A named kernel parameter and its value; kernels list theirs in params().
+struct KernelParam {
+  std::string name;
+  double value;
+};
+
+namespace detail {
+
+inline void require_dim(int dim) {
+  if (dim < 1 || dim > 3) throw std::invalid_argument("dim must be 1, 2 or 3, got " + std::to_string(dim));
+}
+
+inline double require_positive(const char* what, double value) {
+  if (!(std::isfinite(value) && value > 0.0)) {
+    throw std::invalid_argument(std::string(what) + " must be finite and > 0, got " + std::to_string(value));
+  }
+  return value;
+}
+
+template <int D, class Scalar>
+constexpr Scalar inverse_power(Scalar h) {
+  const Scalar inv = Scalar(1) / h;
+  if constexpr (D == 1) return inv;
+  if constexpr (D == 2) return inv * inv;
+  if constexpr (D == 3) return inv * inv * inv;
+  if constexpr (D == 4) return (inv * inv) * (inv * inv);
+  if constexpr (D == 5) return (inv * inv) * (inv * inv) * inv;
+}
+
+}  // namespace detail
+
+/// Shared machinery: dimensional W and its derivatives from the derived kernel's f, df, d2f, and
+/// the normalisation from its radial integrals int_0^R f(q) q^(D-1) dq.
+template <class Derived, class Scalar>
+class KernelBase {
+ public:
+  using scalar_type = Scalar;
+
+  /// Normalisation constant sigma_D, dim in 1..3.
+  Scalar sigma(int dim) const {
+    detail::require_dim(dim);
+    return sigma_[dim - 1];
+  }
+
+  /// W(r, h) = sigma_D / h^D f(r / h).
+  template <int D>
+  Scalar W(Scalar r, Scalar h) const {
+    return sigma_[D - 1] * detail::inverse_power<D>(h) * self().template f<D>(r / h);
+  }
+  /// dW/dr = sigma_D / h^(D+1) f'(q).
+  template <int D>
+  Scalar dWdr(Scalar r, Scalar h) const {
+    return sigma_[D - 1] * detail::inverse_power<D + 1>(h) * self().template df<D>(r / h);
+  }
+  /// d2W/dr2 = sigma_D / h^(D+2) f''(q).
+  template <int D>
+  Scalar d2Wdr2(Scalar r, Scalar h) const {
+    return sigma_[D - 1] * detail::inverse_power<D + 2>(h) * self().template d2f<D>(r / h);
+  }
+  /// dW/dh = -sigma_D / h^(D+1) (D f(q) + q f'(q)).
+  template <int D>
+  Scalar dWdh(Scalar r, Scalar h) const {
+    const Scalar q = r / h;
+    return -sigma_[D - 1] * detail::inverse_power<D + 1>(h) *
+           (Scalar(D) * self().template f<D>(q) + q * self().template df<D>(q));
+  }
+  /// Laplacian of W in D dimensions: sigma_D / h^(D+2) (f'' + (D-1) f'/q). At q = 0 the limit
+  /// D f''(0) when f'(0) = 0; a kernel with a cusp at 0 (f'(0) != 0) gives +-infinity for D > 1.
+  template <int D>
+  Scalar laplacianW(Scalar r, Scalar h) const {
+    const Scalar q = r / h;
+    const Scalar d1 = self().template df<D>(q);
+    const Scalar d2 = self().template d2f<D>(q);
+    Scalar radial;
+    if (q > 0) {
+      radial = d2 + Scalar(D - 1) * d1 / q;
+    } else if (D == 1 || d1 == 0) {
+      radial = Scalar(D) * d2;
+    } else {
+      radial = std::copysign(std::numeric_limits<Scalar>::infinity(), d1);
+    }
+    return sigma_[D - 1] * detail::inverse_power<D + 2>(h) * radial;
+  }
+  /// Gradient of W with respect to dx = x_a - x_b: dW/dr dx / |dx|, zero at dx = 0.
+  template <int D>
+  Vector<Scalar, D> gradW(const Vector<Scalar, D>& dx, Scalar h) const {
+    const Scalar r = dx.norm();
+    if (r == 0) return Vector<Scalar, D>::Zero();
+    return (dWdr<D>(r, h) / r) * dx;
+  }
+
+  // Runtime-dimension forms, for callers that choose D at run time.
+  Scalar f(Scalar q, int dim) const { return dispatch(dim, [&](auto d) { return self().template f<decltype(d)::value>(q); }); }
+  Scalar df(Scalar q, int dim) const { return dispatch(dim, [&](auto d) { return self().template df<decltype(d)::value>(q); }); }
+  Scalar d2f(Scalar q, int dim) const { return dispatch(dim, [&](auto d) { return self().template d2f<decltype(d)::value>(q); }); }
+
+  /// Invokes fun(std::integral_constant<int, D>) for dim in 1..3.
+  template <class Fun>
+  static decltype(auto) dispatch(int dim, Fun&& fun) {
+    switch (dim) {
+      case 1: return fun(std::integral_constant<int, 1>{});
+      case 2: return fun(std::integral_constant<int, 2>{});
+      case 3: return fun(std::integral_constant<int, 3>{});
+      default: detail::require_dim(dim);
+    }
+    return fun(std::integral_constant<int, 3>{});  // unreachable: require_dim threw
+  }
+
+ protected:
+  /// Called by each derived constructor once its parameters are set.
+  void normalise() {
+    for (int dim = 1; dim <= 3; ++dim) {
+      const double integral = self().radial_integral(dim);
+      sigma_[dim - 1] = static_cast<Scalar>(1.0 / (unit_sphere_surface(dim) * integral));
+    }
+  }
+
+  /// int_0^R f(q) q^(D-1) dq by Gauss-Legendre on each polynomial piece (exact for polynomial
+  /// pieces of degree <= 46). Kernels with a closed form override radial_integral.
+  double piecewise_polynomial_integral(int dim) const {
+    return dispatch(dim, [&](auto d) {
+      constexpr int D = decltype(d)::value;
+      const auto knots = self().knots();
+      return detail::composite_gauss_legendre(
+          [&](double q) { return double(self().template f<D>(Scalar(q))) * std::pow(q, D - 1); }, knots);
+    });
+  }
+
+ private:
+  const Derived& self() const { return static_cast<const Derived&>(*this); }
+  std::array<Scalar, 3> sigma_{};
+};
+
+/// W1 of Yuan, Fu & Yu: Liu's cubic spline in d = q/2 (d_W = 2h), R = 2.
+/// f = 2/3 - 4d^2 + 4d^3 (d <= 1/2), 4/3 (1-d)^3 (d <= 1). The same shape as M4, times 2/3.
+/// G. R. Liu, Mesh Free Methods (2003), eq. (3.24) family.
+template <class Scalar = double>
+class CubicSplineLiu : public KernelBase<CubicSplineLiu<Scalar>, Scalar> {
+ public:
+  static constexpr const char* name = "cubic_spline_liu";
+  CubicSplineLiu() { this->normalise(); }
+  static constexpr Scalar radius() { return 2; }
+  static std::array<double, 3> knots() { return {0.0, 1.0, 2.0}; }
+  std::vector<KernelParam> params() const { return {}; }
+
+  template <int D>
+  Scalar f(Scalar q) const {
+    const Scalar d = q / 2;
+    if (d <= Scalar(0.5)) return Scalar(2) / 3 - 4 * d * d + 4 * d * d * d;
+    if (d <= 1) return Scalar(4) / 3 * (1 - d) * (1 - d) * (1 - d);
+    return 0;
+  }
+  template <int D>
+  Scalar df(Scalar q) const {
+    const Scalar d = q / 2;
+    if (d <= Scalar(0.5)) return -4 * d + 6 * d * d;
+    if (d <= 1) return -2 * (1 - d) * (1 - d);
+    return 0;
+  }
+  template <int D>
+  Scalar d2f(Scalar q) const {
+    const Scalar d = q / 2;
+    if (d <= Scalar(0.5)) return -2 + 6 * d;
+    if (d <= 1) return 2 * (1 - d);
+    return 0;
+  }
+  double radial_integral(int dim) const { return this->piecewise_polynomial_integral(dim); }
+};
+
+/// W2 of Yuan, Fu & Yu: the quartic spline of the EFG literature, f = 1 - 6d^2 + 8d^3 - 3d^4
+/// = (1-d)^3 (1+3d), d = q/2, R = 2. Not the M5 B-spline. (Equal to 1D Wendland C2 in shape.)
+template <class Scalar = double>
+class QuarticSplineEFG : public KernelBase<QuarticSplineEFG<Scalar>, Scalar> {
+ public:
+  static constexpr const char* name = "quartic_spline_efg";
+  QuarticSplineEFG() { this->normalise(); }
+  static constexpr Scalar radius() { return 2; }
+  static std::array<double, 2> knots() { return {0.0, 2.0}; }
+  std::vector<KernelParam> params() const { return {}; }
+
+  template <int D>
+  Scalar f(Scalar q) const {
+    const Scalar d = q / 2, u = 1 - d;
+    return d <= 1 ? u * u * u * (1 + 3 * d) : Scalar(0);
+  }
+  template <int D>
+  Scalar df(Scalar q) const {
+    const Scalar d = q / 2, u = 1 - d;
+    return d <= 1 ? -6 * d * u * u : Scalar(0);
+  }
+  template <int D>
+  Scalar d2f(Scalar q) const {
+    const Scalar d = q / 2, u = 1 - d;
+    return d <= 1 ? 3 * u * (3 * d - 1) : Scalar(0);
+  }
+  double radial_integral(int dim) const { return this->piecewise_polynomial_integral(dim); }
+};
+
+/// W3 of Yuan, Fu & Yu: f = exp(-d/alpha) as printed (a cusp at 0), or with squared = true Liu's
+/// book form exp(-(d/alpha)^2); d = q/2, R = 2. Normalised in closed form through the lower
+/// incomplete gamma function.
+template <class Scalar = double>
+class Exponential : public KernelBase<Exponential<Scalar>, Scalar> {
+ public:
+  static constexpr const char* name = "exponential";
+  explicit Exponential(double alpha = 0.3, bool squared = false)
+      : alpha_(detail::require_positive("alpha", alpha)), squared_(squared), scale_(Scalar(2 * alpha)) {
+    this->normalise();
+  }
+  static constexpr Scalar radius() { return 2; }
+  static std::array<double, 2> knots() { return {0.0, 2.0}; }
+  double alpha() const { return alpha_; }
+  bool squared() const { return squared_; }
+  std::vector<KernelParam> params() const { return {{"alpha", alpha_}, {"squared", squared_ ? 1.0 : 0.0}}; }
+
+  template <int D>
+  Scalar f(Scalar q) const {
+    if (q > 2) return 0;
+    const Scalar s = q / scale_;
+    return squared_ ? std::exp(-s * s) : std::exp(-s);
+  }
+  template <int D>
+  Scalar df(Scalar q) const {
+    if (q > 2) return 0;
+    const Scalar s = q / scale_;
+    return squared_ ? -2 * s / scale_ * std::exp(-s * s) : -std::exp(-s) / scale_;
+  }
+  template <int D>
+  Scalar d2f(Scalar q) const {
+    if (q > 2) return 0;
+    const Scalar s = q / scale_;
+    return squared_ ? (4 * s * s - 2) / (scale_ * scale_) * std::exp(-s * s) : std::exp(-s) / (scale_ * scale_);
+  }
+  /// int_0^2 f q^(D-1) dq = s^D gamma(D, 2/s), or s^D gamma(D/2, (2/s)^2) / 2 when squared.
+  double radial_integral(int dim) const {
+    const double s = 2.0 * alpha_, x = 2.0 / s;
+    if (squared_) return std::pow(s, dim) * detail::lower_incomplete_gamma(0.5 * dim, x * x) / 2.0;
+    return std::pow(s, dim) * detail::lower_incomplete_gamma(dim, x);
+  }
+
+ private:
+  double alpha_;
+  bool squared_;
+  Scalar scale_;  // 2 alpha: the decay length in units of h
+};
+
+/// W_eps of Yuan, Fu & Yu: the derivative of the smeared Heaviside H_eps(d) = atan(d/eps)/pi + 1/2,
+/// f = eps / (pi (eps^2 + d^2)), d = q/2, truncated at d = 1 (R = 2). It does not vanish at the
+/// edge: f(R)/f(0) = eps^2 / (1 + eps^2), so W is discontinuous there. Normalised in closed form:
+/// int_0^1 f d^(D-1) dd = atan(1/eps)/pi, eps ln(1 + 1/eps^2)/(2 pi), (eps/pi)(1 - eps atan(1/eps)).
+template <class Scalar = double>
+class Lorentzian : public KernelBase<Lorentzian<Scalar>, Scalar> {
+ public:
+  static constexpr const char* name = "lorentzian";
+  explicit Lorentzian(double eps = 0.1) : eps_(detail::require_positive("eps", eps)) { this->normalise(); }
+  static constexpr Scalar radius() { return 2; }
+  static std::array<double, 2> knots() { return {0.0, 2.0}; }
+  double eps() const { return eps_; }
+  std::vector<KernelParam> params() const { return {{"eps", eps_}}; }
+
+  template <int D>
+  Scalar f(Scalar q) const {
+    if (q > 2) return 0;
+    const Scalar d = q / 2, e = Scalar(eps_);
+    return e / (Scalar(pi) * (e * e + d * d));
+  }
+  template <int D>
+  Scalar df(Scalar q) const {
+    if (q > 2) return 0;
+    const Scalar d = q / 2, e = Scalar(eps_), g = e * e + d * d;
+    return -e * d / (Scalar(pi) * g * g);
+  }
+  template <int D>
+  Scalar d2f(Scalar q) const {
+    if (q > 2) return 0;
+    const Scalar d = q / 2, e = Scalar(eps_), g = e * e + d * d;
+    return -e * (e * e - 3 * d * d) / (2 * Scalar(pi) * g * g * g);
+  }
+  double radial_integral(int dim) const {
+    const double e = eps_;
+    const double scale = std::pow(2.0, dim);  // dq q^(D-1) = 2^D dd d^(D-1)
+    if (dim == 1) return scale * std::atan(1.0 / e) / pi;
+    if (dim == 2) return scale * e * std::log1p(1.0 / (e * e)) / (2.0 * pi);
+    return scale * (e / pi) * (1.0 - e * std::atan(1.0 / e));
+  }
+
+ private:
+  double eps_;
+};
+
+/// W_eps made C-infinity on all of R^D: f = eps / (pi (eps^2 + d^2)) * exp(-d^2 / (1 - d^2)) for
+/// d = q/2 < 1, 0 beyond. The factor is the standard bump exp(1 - 1/(1 - d^2)): a function of d^2
+/// (so the kernel stays smooth through the origin), equal to 1 - d^2 + O(d^4) near the core, and
+/// vanishing with every derivative at d = 1 (so W is smooth through the support edge, which the
+/// truncated Lorentzian is not). Normalised by graded Gauss-Legendre quadrature.
+template <class Scalar = double>
+class LorentzianSmooth : public KernelBase<LorentzianSmooth<Scalar>, Scalar> {
+ public:
+  static constexpr const char* name = "lorentzian_smooth";
+  explicit LorentzianSmooth(double eps = 0.1) : eps_(detail::require_positive("eps", eps)) { this->normalise(); }
+  static constexpr Scalar radius() { return 2; }
+  static std::array<double, 2> knots() { return {0.0, 2.0}; }
+  double eps() const { return eps_; }
+  std::vector<KernelParam> params() const { return {{"eps", eps_}}; }
+
+  template <int D>
+  Scalar f(Scalar q) const {
+    Scalar L, T, dL, dT, d2L, d2T;
+    if (!factors(q, L, T, dL, dT, d2L, d2T)) return 0;
+    return L * T;
+  }
+  template <int D>
+  Scalar df(Scalar q) const {  // d/dq = (q/2) d/du with u = d^2 = q^2/4
+    Scalar L, T, dL, dT, d2L, d2T;
+    if (!factors(q, L, T, dL, dT, d2L, d2T)) return 0;
+    return (dL * T + L * dT) * (q / 2);
+  }
+  template <int D>
+  Scalar d2f(Scalar q) const {  // d2/dq2 = (q/2)^2 d2/du2 + (1/2) d/du
+    Scalar L, T, dL, dT, d2L, d2T;
+    if (!factors(q, L, T, dL, dT, d2L, d2T)) return 0;
+    const Scalar dF = dL * T + L * dT;
+    const Scalar d2F = d2L * T + 2 * dL * dT + L * d2T;
+    return d2F * (q * q / 4) + dF / 2;
+  }
+  double radial_integral(int dim) const {
+    // In d: int_0^2 f q^(D-1) dq = 2^D int_0^1 f(2d) d^(D-1) dd. Panels graded geometrically on
+    // the scale eps around the Lorentzian core and towards d = 1 where the bump flattens.
+    std::vector<double> breaks{0.0};
+    for (double b = eps_ / 16.0; b < 0.5; b *= 2.0) breaks.push_back(b);
+    for (int k = 1; k <= 12; ++k) breaks.push_back(1.0 - std::ldexp(1.0, -k));
+    breaks.push_back(1.0);
+    std::sort(breaks.begin(), breaks.end());
+    return BaseT::dispatch(dim, [&](auto dconst) {
+      constexpr int D = decltype(dconst)::value;
+      return std::pow(2.0, D) *
+             detail::composite_gauss_legendre(
+                 [&](double d) { return double(f<D>(Scalar(2 * d))) * std::pow(d, D - 1); }, breaks);
+    });
+  }
+
+ private:
+  using BaseT = KernelBase<LorentzianSmooth<Scalar>, Scalar>;
+  // The two factors as functions of u = d^2 and their u-derivatives; false outside the support.
+  bool factors(Scalar q, Scalar& L, Scalar& T, Scalar& dL, Scalar& dT, Scalar& d2L, Scalar& d2T) const {
+    const Scalar u = q * q / 4;
+    if (!(u < 1)) return false;
+    const Scalar w = 1 - u;
+    T = std::exp(-u / w);
+    if (T == 0) return false;  // the bump has underflowed; so has every derivative
+    const Scalar e = Scalar(eps_), g = e * e + u;
+    L = e / (Scalar(pi) * g);
+    dL = -L / g;
+    d2L = 2 * L / (g * g);
+    const Scalar iw2 = 1 / (w * w);
+    dT = -T * iw2;
+    d2T = T * (iw2 * iw2 - 2 * iw2 / w);
+    return true;
+  }
+  double eps_;
+};
+
+/// Schoenberg's cubic B-spline M4 (Monaghan & Lattanzio 1985), R = 2:
+/// f = (2-q)^3/4 - (1-q)^3 (q < 1), (2-q)^3/4 (q < 2).
+template <class Scalar = double>
+class M4 : public KernelBase<M4<Scalar>, Scalar> {
+ public:
+  static constexpr const char* name = "m4";
+  M4() { this->normalise(); }
+  static constexpr Scalar radius() { return 2; }
+  static std::array<double, 3> knots() { return {0.0, 1.0, 2.0}; }
+  std::vector<KernelParam> params() const { return {}; }
+
+  template <int D>
+  Scalar f(Scalar q) const {
+    const Scalar a = 2 - q, b = 1 - q;
+    if (q <= 1) return a * a * a / 4 - b * b * b;
+    return q <= 2 ? a * a * a / 4 : Scalar(0);
+  }
+  template <int D>
+  Scalar df(Scalar q) const {
+    const Scalar a = 2 - q, b = 1 - q;
+    if (q <= 1) return -Scalar(0.75) * a * a + 3 * b * b;
+    return q <= 2 ? -Scalar(0.75) * a * a : Scalar(0);
+  }
+  template <int D>
+  Scalar d2f(Scalar q) const {
+    const Scalar a = 2 - q, b = 1 - q;
+    if (q <= 1) return Scalar(1.5) * a - 6 * b;
+    return q <= 2 ? Scalar(1.5) * a : Scalar(0);
+  }
+  double radial_integral(int dim) const { return this->piecewise_polynomial_integral(dim); }
+};
+
+/// Schoenberg's quartic B-spline M5, R = 2.5: f = (5/2-q)^4 - 5(3/2-q)^4 + 10(1/2-q)^4, each
+/// term a truncated power (x)_+ = max(x, 0).
+template <class Scalar = double>
+class M5 : public KernelBase<M5<Scalar>, Scalar> {
+ public:
+  static constexpr const char* name = "m5";
+  M5() { this->normalise(); }
+  static constexpr Scalar radius() { return Scalar(2.5); }
+  static std::array<double, 4> knots() { return {0.0, 0.5, 1.5, 2.5}; }
+  std::vector<KernelParam> params() const { return {}; }
+
+  template <int D>
+  Scalar f(Scalar q) const {
+    return sum(q, [](Scalar x) { return x * x * x * x; }, 1);
+  }
+  template <int D>
+  Scalar df(Scalar q) const {
+    return sum(q, [](Scalar x) { return x * x * x; }, -4);
+  }
+  template <int D>
+  Scalar d2f(Scalar q) const {
+    return sum(q, [](Scalar x) { return x * x; }, 12);
+  }
+  double radial_integral(int dim) const { return this->piecewise_polynomial_integral(dim); }
+
+ private:
+  template <class Power>
+  static Scalar sum(Scalar q, Power power, Scalar factor) {
+    if (q > Scalar(2.5)) return 0;
+    Scalar s = power(Scalar(2.5) - q);
+    if (q < Scalar(1.5)) s -= 5 * power(Scalar(1.5) - q);
+    if (q < Scalar(0.5)) s += 10 * power(Scalar(0.5) - q);
+    return factor * s;
+  }
+};
+
+/// Schoenberg's quintic B-spline M6, R = 3: f = (3-q)^5 - 6(2-q)^5 + 15(1-q)^5 (truncated powers).
+template <class Scalar = double>
+class M6 : public KernelBase<M6<Scalar>, Scalar> {
+ public:
+  static constexpr const char* name = "m6";
+  M6() { this->normalise(); }
+  static constexpr Scalar radius() { return 3; }
+  static std::array<double, 4> knots() { return {0.0, 1.0, 2.0, 3.0}; }
+  std::vector<KernelParam> params() const { return {}; }
+
+  template <int D>
+  Scalar f(Scalar q) const {
+    return sum(q, [](Scalar x) { return x * x * x * x * x; }, 1);
+  }
+  template <int D>
+  Scalar df(Scalar q) const {
+    return sum(q, [](Scalar x) { return x * x * x * x; }, -5);
+  }
+  template <int D>
+  Scalar d2f(Scalar q) const {
+    return sum(q, [](Scalar x) { return x * x * x; }, 20);
+  }
+  double radial_integral(int dim) const { return this->piecewise_polynomial_integral(dim); }
+
+ private:
+  template <class Power>
+  static Scalar sum(Scalar q, Power power, Scalar factor) {
+    if (q > 3) return 0;
+    Scalar s = power(3 - q);
+    if (q < 2) s -= 6 * power(2 - q);
+    if (q < 1) s += 15 * power(1 - q);
+    return factor * s;
+  }
+};
+
+/// Wendland functions (Wendland 1995; Dehnen & Aly 2012, table 1) of smoothness C^Order, Order in
+/// {2, 4, 6}, R = 2, t = q/2, u = 1 - t. In 2D and 3D:
+///   C2: u^4 (1 + 4t),  C4: u^6 (1 + 6t + 35/3 t^2),  C6: u^8 (1 + 8t + 25t^2 + 32t^3);
+/// in 1D the 1D functions:
+///   C2: u^3 (1 + 3t),  C4: u^5 (1 + 5t + 8t^2),     C6: u^7 (1 + 7t + 19t^2 + 21t^3).
+/// Derivatives in factored form so they keep their relative accuracy near the edge.
+template <class Scalar, int Order>
+class Wendland : public KernelBase<Wendland<Scalar, Order>, Scalar> {
+  static_assert(Order == 2 || Order == 4 || Order == 6, "Wendland kernels are C2, C4 or C6");
+
+ public:
+  static constexpr const char* name = Order == 2 ? "wendland_c2" : (Order == 4 ? "wendland_c4" : "wendland_c6");
+  Wendland() { this->normalise(); }
+  static constexpr Scalar radius() { return 2; }
+  static std::array<double, 2> knots() { return {0.0, 2.0}; }
+  std::vector<KernelParam> params() const { return {}; }
+
+  template <int D>
+  Scalar f(Scalar q) const {
+    const Scalar t = q / 2, u = 1 - t;
+    if (t > 1) return 0;
+    if constexpr (D == 1) {
+      if constexpr (Order == 2) return pow<3>(u) * (1 + 3 * t);
+      if constexpr (Order == 4) return pow<5>(u) * (1 + 5 * t + 8 * t * t);
+      if constexpr (Order == 6) return pow<7>(u) * (1 + t * (7 + t * (19 + 21 * t)));
+    } else {
+      if constexpr (Order == 2) return pow<4>(u) * (1 + 4 * t);
+      if constexpr (Order == 4) return pow<6>(u) * (1 + 6 * t + Scalar(35) / 3 * t * t);
+      if constexpr (Order == 6) return pow<8>(u) * (1 + t * (8 + t * (25 + 32 * t)));
+    }
+  }
+  template <int D>
+  Scalar df(Scalar q) const {  // d/dq = (1/2) d/dt
+    const Scalar t = q / 2, u = 1 - t;
+    if (t > 1) return 0;
+    if constexpr (D == 1) {
+      if constexpr (Order == 2) return -6 * t * pow<2>(u);
+      if constexpr (Order == 4) return -7 * t * pow<4>(u) * (1 + 4 * t);
+      if constexpr (Order == 6) return -3 * t * pow<6>(u) * (3 + t * (18 + 35 * t));
+    } else {
+      if constexpr (Order == 2) return -10 * t * pow<3>(u);
+      if constexpr (Order == 4) return -Scalar(28) / 3 * t * pow<5>(u) * (1 + 5 * t);
+      if constexpr (Order == 6) return -11 * t * pow<7>(u) * (1 + t * (7 + 16 * t));
+    }
+  }
+  template <int D>
+  Scalar d2f(Scalar q) const {  // d2/dq2 = (1/4) d2/dt2
+    const Scalar t = q / 2, u = 1 - t;
+    if (t > 1) return 0;
+    if constexpr (D == 1) {
+      if constexpr (Order == 2) return 3 * u * (3 * t - 1);
+      if constexpr (Order == 4) return -Scalar(3.5) * pow<3>(u) * (1 + 3 * t - 24 * t * t);
+      if constexpr (Order == 6) return -Scalar(1.5) * pow<5>(u) * (3 + t * (15 - t * (39 + 315 * t)));
+    } else {
+      if constexpr (Order == 2) return 5 * pow<2>(u) * (4 * t - 1);
+      if constexpr (Order == 4) return -Scalar(14) / 3 * pow<4>(u) * (1 + 4 * t - 35 * t * t);
+      if constexpr (Order == 6) return -Scalar(5.5) * pow<6>(u) * (1 + t * (6 - t * (15 + 160 * t)));
+    }
+  }
+  double radial_integral(int dim) const { return this->piecewise_polynomial_integral(dim); }
+
+ private:
+  template <int N>
+  static Scalar pow(Scalar x) {
+    Scalar p = 1;
+    for (int i = 0; i < N; ++i) p *= x;
+    return p;
+  }
+};
+
+/// The Gaussian exp(-q^2) truncated at q = 3 and renormalised for the truncation (it then keeps
+/// a jump of e^-9 ~ 1.2e-4 of its central value at the edge). Closed-form normalisation:
+/// int_0^3 e^(-q^2) q^(D-1) dq = gamma(D/2, 9) / 2.
+template <class Scalar = double>
+class Gaussian : public KernelBase<Gaussian<Scalar>, Scalar> {
+ public:
+  static constexpr const char* name = "gaussian";
+  Gaussian() { this->normalise(); }
+  static constexpr Scalar radius() { return 3; }
+  static std::array<double, 2> knots() { return {0.0, 3.0}; }
+  std::vector<KernelParam> params() const { return {}; }
+
+  template <int D>
+  Scalar f(Scalar q) const {
+    return q <= 3 ? std::exp(-q * q) : Scalar(0);
+  }
+  template <int D>
+  Scalar df(Scalar q) const {
+    return q <= 3 ? -2 * q * std::exp(-q * q) : Scalar(0);
+  }
+  template <int D>
+  Scalar d2f(Scalar q) const {
+    return q <= 3 ? (4 * q * q - 2) * std::exp(-q * q) : Scalar(0);
+  }
+  double radial_integral(int dim) const { return detail::lower_incomplete_gamma(0.5 * dim, 9.0) / 2.0; }
+};
+
+}  // namespace sphcore

@@ -1,0 +1,7 @@
+// sphcore: SPH kernels and interpolation, header-only C++17 on Eigen. The umbrella header.
+#pragma once
+
+#include "sphcore/version.hpp"
+#include "sphcore/types.hpp"
+#include "sphcore/kernels.hpp"
+#include "sphcore/kernel_registry.hpp"

@@ -1,0 +1,19 @@
+// The compiled core of sphcore. Each area registers itself; users import the sphcore facade.
+#include <pybind11/pybind11.h>
+
+#include "sphcore/version.hpp"
+
+namespace py = pybind11;
+
+void register_kernels(py::module_& m);
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "sphcore compiled core (private: import sphcore instead)";
+  m.attr("__version__") = sphcore::version;
+#ifdef _OPENMP
+  m.attr("has_openmp") = true;
+#else
+  m.attr("has_openmp") = false;
+#endif
+  register_kernels(m);
+}

@@ -1,0 +1,38 @@
+"""sphcore: exactly normalised SPH kernels and a fast neighbour-sum interpolator.
+
+    import sphcore
+    k = sphcore.kernel("m4")          # or "W_eps", eps=0.1; sphcore.kernel_names() lists them
+    k.W([0.0, 0.5, 1.5], 1.0, 3)      # W(r, h, dim), exactly normalised in 3D
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from . import _core
+from .kernels import Kernel, KernelSpec, kernel, kernel_catalogue, kernel_names
+
+__version__: str = _core.__version__
+has_openmp: bool = bool(_core.has_openmp)
+
+__all__ = [
+    "Kernel",
+    "KernelSpec",
+    "__version__",
+    "get_cmake_dir",
+    "get_include",
+    "has_openmp",
+    "kernel",
+    "kernel_catalogue",
+    "kernel_names",
+]
+
+
+def get_include() -> str:
+    """The folder holding the C++ headers (``#include <sphcore/sphcore.hpp>``)."""
+    return str(Path(__file__).resolve().parent / "include")
+
+
+def get_cmake_dir() -> str:
+    """The folder holding ``sphcoreConfig.cmake``: pass it as ``-Dsphcore_DIR=...``."""
+    return str(Path(__file__).resolve().parent / "share" / "cmake" / "sphcore")
