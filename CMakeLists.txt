@@ -19,14 +19,6 @@ include(GNUInstallDirs)
 include(sphcoreFindEigen)
 sphcore_find_eigen()
 
-# The header-only library: plain C++17 + Eigen, no Python.
-add_library(sphcore INTERFACE)
-add_library(sphcore::sphcore ALIAS sphcore)
-target_include_directories(sphcore INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
-                                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_compile_features(sphcore INTERFACE cxx_std_17)
-target_link_libraries(sphcore INTERFACE Eigen3::Eigen)
-
 if(SPHCORE_BUILD_PYTHON)
   # Inside the wheel everything lives below the package folder, so that sphcore.get_include()
   # and sphcore.get_cmake_dir() can point at it.
@@ -36,6 +28,14 @@ else()
 endif()
 set(SPHCORE_INSTALL_INCLUDEDIR "${_sphcore_prefix}${CMAKE_INSTALL_INCLUDEDIR}")
 set(SPHCORE_INSTALL_CMAKEDIR "${_sphcore_prefix}${CMAKE_INSTALL_DATADIR}/cmake/sphcore")
+
+# The header-only library: plain C++17 + Eigen, no Python.
+add_library(sphcore INTERFACE)
+add_library(sphcore::sphcore ALIAS sphcore)
+target_include_directories(sphcore INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
+                                             $<INSTALL_INTERFACE:${SPHCORE_INSTALL_INCLUDEDIR}>)
+target_compile_features(sphcore INTERFACE cxx_std_17)
+target_link_libraries(sphcore INTERFACE Eigen3::Eigen)
 
 if(SPHCORE_INSTALL)
   include(CMakePackageConfigHelpers)

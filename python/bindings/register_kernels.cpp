@@ -117,6 +117,15 @@ void register_kernels(py::module_& m) {
            py::arg("name"), py::arg("params") = std::map<std::string, double>{})
       .def_property_readonly("name", [](const PyKernel& k) { return sphcore::kernel_name(k.kernel); })
       .def_property_readonly("radius", [](const PyKernel& k) { return sphcore::kernel_radius(k.kernel); })
+      .def_property_readonly("knots",
+                             [](const PyKernel& k) {
+                               return std::visit(
+                                   [](const auto& kk) {
+                                     const auto knots = kk.knots();
+                                     return std::vector<double>(knots.begin(), knots.end());
+                                   },
+                                   k.kernel);
+                             })
       .def_property_readonly("params",
                              [](const PyKernel& k) {
                                std::map<std::string, double> out;

@@ -133,6 +133,11 @@ class Kernel:
         return float(self._core.radius)
 
     @property
+    def knots(self) -> tuple[float, ...]:
+        """Breakpoints of the piecewise definition of f in q, from 0 to radius inclusive."""
+        return tuple(self._core.knots)
+
+    @property
     def params(self) -> dict[str, float | bool]:
         """The kernel's parameters, defaults filled in."""
         raw = self._core.params
