@@ -135,6 +135,11 @@ void register_kernels(py::module_& m) {
       .def("sigma",
            [](const PyKernel& k, int dim) { return std::visit([&](const auto& kk) { return kk.sigma(dim); }, k.kernel); },
            py::arg("dim"))
+      .def("radial_moment",
+           [](const PyKernel& k, double power, int dim) {
+             return std::visit([&](const auto& kk) { return kk.radial_moment(power, dim); }, k.kernel);
+           },
+           py::arg("power"), py::arg("dim"))
       .def("f", SPHCORE_UNARY(f), py::arg("q"), py::arg("dim"))
       .def("df", SPHCORE_UNARY(df), py::arg("q"), py::arg("dim"))
       .def("d2f", SPHCORE_UNARY(d2f), py::arg("q"), py::arg("dim"))

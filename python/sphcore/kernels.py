@@ -162,6 +162,20 @@ class Kernel:
         """Normalisation sigma_D, so that the integral of W over R^D is 1."""
         return float(self._core.sigma(require_dim(dim)))
 
+    def radial_moment(self, power: float, dim: int = 3) -> float:
+        """The integral of f(q) q^power over [0, radius] (f in its ``dim``-dimensional form), by
+        Gauss-Legendre quadrature on the kernel's pieces (exact for polynomial pieces)."""
+        if isinstance(power, bool) or not isinstance(power, numbers.Real) or not power > -1:
+            raise ValueError(f"`power` must be a real number > -1, got {power!r}")
+        return float(self._core.radial_moment(float(power), require_dim(dim)))
+
+    def moment(self, order: float, dim: int) -> float:
+        """The radial moment of W in units of h: the integral of |x|^order W(x, h=1) over R^dim.
+        ``moment(0, dim)`` is 1 (the normalisation); ``moment(2, dim) / dim`` is the variance per axis."""
+        dim = require_dim(dim)
+        surface = (2.0, 2.0 * math.pi, 4.0 * math.pi)[dim - 1]
+        return surface * self.sigma(dim) * self.radial_moment(order + dim - 1, dim)
+
     def _shape(self, method: Callable[[FloatArray, int], FloatArray], q: ArrayLike, dim: int) -> ArrayOrFloat:
         dim = require_dim(dim)
         values = require_nonnegative("q", as_float_array("q", q))

@@ -303,7 +303,7 @@ class _TruncatedPowerBSpline(_KernelDefinition):
 
 
 class _M4(_TruncatedPowerBSpline):
-    """M4 cubic: (2-q)^3/4 - (1-q)^3 (q < 1), (2-q)^3/4 (1 <= q < 2)."""
+    """M4 cubic: (2-q)^3/4 - (1-q)^3 (q <= 1), (2-q)^3/4 (1 < q <= 2)."""
 
     name = "m4"
     aliases = ("cubic",)

@@ -151,15 +151,26 @@ class KernelBase {
     }
   }
 
-  /// int_0^R f(q) q^(D-1) dq by Gauss-Legendre on each polynomial piece (exact for polynomial
+  /// int_0^R f(q) q^(D-1) dq by Gauss-Legendre on the quadrature panels (exact for polynomial
   /// pieces of degree <= 46). Kernels with a closed form override radial_integral.
-  double piecewise_polynomial_integral(int dim) const {
+  double piecewise_polynomial_integral(int dim) const { return radial_moment(dim - 1, dim); }
+
+ public:
+  /// int_0^R f(q) q^power dq (f in its dim-dimensional form), by 24-point Gauss-Legendre on each
+  /// of panels(). Moments of W follow: int |x|^p W d^Dx = S_D sigma_D h^p radial_moment(p+D-1, D).
+  double radial_moment(double power, int dim) const {
     return dispatch(dim, [&](auto d) {
       constexpr int D = decltype(d)::value;
-      const auto knots = self().knots();
       return detail::composite_gauss_legendre(
-          [&](double q) { return double(self().template f<D>(Scalar(q))) * std::pow(q, D - 1); }, knots);
+          [&](double q) { return double(self().template f<D>(Scalar(q))) * std::pow(q, power); }, self().panels());
     });
+  }
+
+  /// Quadrature panels in q: the knots (Gauss-Legendre is exact on polynomial pieces); kernels
+  /// that are not piecewise polynomial refine them.
+  std::vector<double> panels() const {
+    const auto knots = self().knots();
+    return std::vector<double>(knots.begin(), knots.end());
   }
 
  private:
@@ -232,6 +243,27 @@ class QuarticSplineEFG : public KernelBase<QuarticSplineEFG<Scalar>, Scalar> {
   double radial_integral(int dim) const { return this->piecewise_polynomial_integral(dim); }
 };
 
+namespace detail {
+/// The interval [0, radius] cut into `count` equal panels.
+inline std::vector<double> uniform_panels(double radius, int count) {
+  std::vector<double> breaks;
+  for (int i = 0; i <= count; ++i) breaks.push_back(radius * i / count);
+  return breaks;
+}
+
+/// Panels in q = 2d for a Lorentzian core of width eps in d: geometric on the scale eps around
+/// the origin, and towards the edge, where a taper flattens.
+inline std::vector<double> lorentzian_panels(double eps) {
+  std::vector<double> breaks{0.0};
+  for (double b = eps / 16.0; b < 0.5; b *= 2.0) breaks.push_back(2.0 * b);
+  for (int k = 1; k <= 12; ++k) breaks.push_back(2.0 * (1.0 - std::ldexp(1.0, -k)));
+  breaks.push_back(2.0);
+  std::sort(breaks.begin(), breaks.end());
+  breaks.erase(std::unique(breaks.begin(), breaks.end()), breaks.end());
+  return breaks;
+}
+}  // namespace detail
+
 /// W3 of Yuan, Fu & Yu: f = exp(-d/alpha) as printed (a cusp at 0), or with squared = true Liu's
 /// book form exp(-(d/alpha)^2); d = q/2, R = 2. Normalised in closed form through the lower
 /// incomplete gamma function.
@@ -247,6 +279,7 @@ class Exponential : public KernelBase<Exponential<Scalar>, Scalar> {
   static std::array<double, 2> knots() { return {0.0, 2.0}; }
   double alpha() const { return alpha_; }
   bool squared() const { return squared_; }
+  std::vector<double> panels() const { return detail::uniform_panels(2.0, 16); }
   std::vector<KernelParam> params() const { return {{"alpha", alpha_}, {"squared", squared_ ? 1.0 : 0.0}}; }
 
   template <int D>
@@ -280,6 +313,7 @@ class Exponential : public KernelBase<Exponential<Scalar>, Scalar> {
   Scalar scale_;  // 2 alpha: the decay length in units of h
 };
 
+
 /// W_eps of Yuan, Fu & Yu: the derivative of the smeared Heaviside H_eps(d) = atan(d/eps)/pi + 1/2,
 /// f = eps / (pi (eps^2 + d^2)), d = q/2, truncated at d = 1 (R = 2). It does not vanish at the
 /// edge: f(R)/f(0) = eps^2 / (1 + eps^2), so W is discontinuous there. Normalised in closed form:
@@ -293,6 +327,7 @@ class Lorentzian : public KernelBase<Lorentzian<Scalar>, Scalar> {
   static std::array<double, 2> knots() { return {0.0, 2.0}; }
   double eps() const { return eps_; }
   std::vector<KernelParam> params() const { return {{"eps", eps_}}; }
+  std::vector<double> panels() const { return detail::lorentzian_panels(eps_); }
 
   template <int D>
   Scalar f(Scalar q) const {
@@ -359,24 +394,10 @@ class LorentzianSmooth : public KernelBase<LorentzianSmooth<Scalar>, Scalar> {
     const Scalar d2F = d2L * T + 2 * dL * dT + L * d2T;
     return d2F * (q * q / 4) + dF / 2;
   }
-  double radial_integral(int dim) const {
-    // In d: int_0^2 f q^(D-1) dq = 2^D int_0^1 f(2d) d^(D-1) dd. Panels graded geometrically on
-    // the scale eps around the Lorentzian core and towards d = 1 where the bump flattens.
-    std::vector<double> breaks{0.0};
-    for (double b = eps_ / 16.0; b < 0.5; b *= 2.0) breaks.push_back(b);
-    for (int k = 1; k <= 12; ++k) breaks.push_back(1.0 - std::ldexp(1.0, -k));
-    breaks.push_back(1.0);
-    std::sort(breaks.begin(), breaks.end());
-    return BaseT::dispatch(dim, [&](auto dconst) {
-      constexpr int D = decltype(dconst)::value;
-      return std::pow(2.0, D) *
-             detail::composite_gauss_legendre(
-                 [&](double d) { return double(f<D>(Scalar(2 * d))) * std::pow(d, D - 1); }, breaks);
-    });
-  }
+  std::vector<double> panels() const { return detail::lorentzian_panels(eps_); }
+  double radial_integral(int dim) const { return this->radial_moment(dim - 1, dim); }
 
  private:
-  using BaseT = KernelBase<LorentzianSmooth<Scalar>, Scalar>;
   // The two factors as functions of u = d^2 and their u-derivatives; false outside the support.
   bool factors(Scalar q, Scalar& L, Scalar& T, Scalar& dL, Scalar& dT, Scalar& d2L, Scalar& d2T) const {
     const Scalar u = q * q / 4;
@@ -579,6 +600,7 @@ class Gaussian : public KernelBase<Gaussian<Scalar>, Scalar> {
   Gaussian() { this->normalise(); }
   static constexpr Scalar radius() { return 3; }
   static std::array<double, 2> knots() { return {0.0, 3.0}; }
+  std::vector<double> panels() const { return detail::uniform_panels(3.0, 16); }
   std::vector<KernelParam> params() const { return {}; }
 
   template <int D>
