@@ -1,8 +1,56 @@
-"""Measured properties of the kernels: smoothness, tables, and the study of the paper's claims."""
+"""Measured properties of the kernels: smoothness, tables, figures, and the study of the paper's
+claims (:mod:`sphcore.analysis.study`; :mod:`sphcore.analysis.convergence` needs the interpolator)."""
 
 from __future__ import annotations
 
+from .figures import (
+    PAPER_KERNELS,
+    STANDARD_KERNELS,
+    FigureFile,
+    derivative_figure,
+    heaviside_figure,
+    paper_figures,
+    weight_function_figure,
+)
+from .properties import (
+    DEFAULT_EPS_VALUES,
+    FourierSign,
+    KernelProperties,
+    PrefactorRow,
+    fourier_sign,
+    fourier_transform,
+    kernel_label,
+    kernel_properties,
+    prefactor_table,
+    prefactor_table_markdown,
+    property_table_markdown,
+)
 from .smoothness import Jump, Smoothness, jumps, smoothness
 from .table import kernel_table, kernel_table_rows
 
-__all__ = ["Jump", "Smoothness", "jumps", "kernel_table", "kernel_table_rows", "smoothness"]
+__all__ = [
+    "DEFAULT_EPS_VALUES",
+    "PAPER_KERNELS",
+    "STANDARD_KERNELS",
+    "FigureFile",
+    "FourierSign",
+    "Jump",
+    "KernelProperties",
+    "PrefactorRow",
+    "Smoothness",
+    "derivative_figure",
+    "fourier_sign",
+    "fourier_transform",
+    "heaviside_figure",
+    "jumps",
+    "kernel_label",
+    "kernel_properties",
+    "kernel_table",
+    "kernel_table_rows",
+    "paper_figures",
+    "prefactor_table",
+    "prefactor_table_markdown",
+    "property_table_markdown",
+    "smoothness",
+    "weight_function_figure",
+]

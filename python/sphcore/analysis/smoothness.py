@@ -78,7 +78,11 @@ def _one_sided(
 
 def _one_sided_widths(k: Kernel, dim: int, point: float, side: int, room: float) -> tuple[np.ndarray, np.ndarray]:
     """Estimates and scales, shape (widths, orders), for fit widths halving from 0.45 ``room``."""
-    functions = (lambda q: k.f(q, dim), lambda q: k.df(q, dim), lambda q: k.d2f(q, dim))
+    functions: tuple[Callable[[np.ndarray], np.ndarray], ...] = (
+        lambda q: np.asarray(k.f(q, dim)),
+        lambda q: np.asarray(k.df(q, dim)),
+        lambda q: np.asarray(k.d2f(q, dim)),
+    )
     fits = [_one_sided(functions, point, side, 0.45 * room * 0.5**j) for j in range(_WIDTHS)]
     return np.array([f[0] for f in fits]), np.array([f[1] for f in fits])
 

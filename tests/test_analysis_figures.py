@@ -1,0 +1,121 @@
+"""The paper's Figs. 1-4: written, PNG, a sensible size, not blank, deterministic, captioned."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphcore.analysis import (
+    derivative_figure,
+    heaviside_figure,
+    paper_figures,
+    weight_function_figure,
+)
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def figures(tmp_path_factory: pytest.TempPathFactory) -> list:
+    return paper_figures(tmp_path_factory.mktemp("figures"))
+
+
+def _pixels(path: str) -> np.ndarray:
+    from matplotlib import image
+
+    rgb = image.imread(path)[..., :3]
+    return np.asarray(rgb, dtype=float)
+
+
+def _check_image(path: str, min_width: int, min_height: int) -> None:
+    data = Path(path).read_bytes()
+    assert data[:8] == PNG_SIGNATURE
+    pixels = _pixels(path)
+    height, width, _ = pixels.shape
+    assert width >= min_width and height >= min_height, (width, height)
+    assert width <= 4000 and height <= 4000
+    # Not blank: ink covers a few per cent of the image (curves, text, axes) but not all of it,
+    # and the image uses colour (the kernels' lines), not only greys.
+    non_white = np.mean(np.any(pixels < 0.95, axis=-1))
+    assert 0.02 < non_white < 0.6, non_white
+    assert float(pixels.var()) > 1e-3
+    saturation = pixels.max(axis=-1) - pixels.min(axis=-1)
+    assert np.mean(saturation > 0.3) > 0.002
+
+
+def test_four_figures_are_written(figures: list) -> None:
+    assert [f.key for f in figures] == [
+        "fig1_heaviside",
+        "fig2_weight_functions",
+        "fig3_first_derivatives",
+        "fig4_second_derivatives",
+    ]
+    for number, figure in enumerate(figures, start=1):
+        assert Path(figure.path).is_file() and figure.path.endswith(".png")
+        assert figure.title.startswith(f"Fig. {number}. ")
+        assert figure.as_dict() == {"key": figure.key, "path": figure.path, "title": figure.title}
+
+
+def test_figures_are_non_trivial_images(figures: list) -> None:
+    _check_image(figures[0].path, 800, 300)
+    for figure in figures[1:]:
+        _check_image(figure.path, 1200, 800)  # 2 x 2 panels
+
+
+def test_captions_say_what_is_drawn(figures: list) -> None:
+    assert "ε = 0.01" in figures[0].title and "ε = 0.1" in figures[0].title
+    for figure in figures[1:]:
+        assert "normalised in 1D" in figure.title
+        for label in (
+            "W1",
+            "W2",
+            "W3",
+            "W_ε, ε = 0.1",
+            "W_ε, ε = 0.01",
+            "lorentzian_smooth",
+            "m4",
+            "m5",
+            "m6",
+            "wendland_c2",
+            "wendland_c4",
+            "wendland_c6",
+            "gaussian",
+        ):
+            assert label in figure.title, label
+        assert "support edge" in figure.title
+
+
+def test_figures_are_deterministic(tmp_path: Path, figures: list) -> None:
+    again = [heaviside_figure(tmp_path), weight_function_figure(tmp_path), derivative_figure(tmp_path, 2)]
+    for first, second in zip([figures[0], figures[1], figures[3]], again):
+        assert Path(first.path).read_bytes() == Path(second.path).read_bytes(), first.key
+        assert first.title == second.title
+
+
+def test_narrowed_kernels_and_other_dimension(tmp_path: Path) -> None:
+    figure = derivative_figure(tmp_path, 1, dim=3, kernels=["m4", "wendland_c2"])
+    assert "normalised in 3D" in figure.title and "m4; wendland_c2" in figure.title
+    assert "edge panel" not in figure.title  # neither kernel jumps at its edge
+    pixels = _pixels(figure.path)
+    assert pixels.shape[1] < 1000  # one panel
+    _check_image(figure.path, 600, 400)
+
+
+def test_bad_arguments(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="`kernels` must name at least one kernel"):
+        weight_function_figure(tmp_path, kernels=[])
+    with pytest.raises(ValueError, match="`dim` must be 1, 2 or 3, got 4"):
+        weight_function_figure(tmp_path, dim=4)
+    with pytest.raises(ValueError, match="`order` must be 1 or 2, got 3"):
+        derivative_figure(tmp_path, 3)
+    with pytest.raises(ValueError, match="`eps_values` must be finite and > 0"):
+        heaviside_figure(tmp_path, eps_values=[0.0])
+
+
+def test_importing_the_analysis_does_not_import_matplotlib() -> None:
+    code = "import sys, sphcore, sphcore.analysis; sys.exit('matplotlib' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
