@@ -58,13 +58,22 @@ if(SPHCORE_BUILD_PYTHON)
 
   pybind11_add_module(_core MODULE
     python/bindings/module.cpp
-    python/bindings/register_kernels.cpp)
+    python/bindings/register_kernels.cpp
+    python/bindings/register_interpolate.cpp)
   target_link_libraries(_core PRIVATE sphcore::sphcore)
   if(OpenMP_CXX_FOUND)
     target_link_libraries(_core PRIVATE OpenMP::OpenMP_CXX)
   endif()
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     target_compile_options(_core PRIVATE -Wall -Wextra)
+    # Lets the interpolation pair loops vectorise (sqrt without errno, branch-free kernel pieces);
+    # neither flag changes any computed value.
+    target_compile_options(_core PRIVATE -fno-math-errno -fno-trapping-math)
+  endif()
+  # Opt-in, for builds that stay on the machine that made them: wider vectors in the pair loops.
+  option(SPHCORE_NATIVE_ARCH "Build _core for this machine's CPU (-march=native; not portable)" OFF)
+  if(SPHCORE_NATIVE_ARCH AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(_core PRIVATE -march=native)
   endif()
   install(TARGETS _core DESTINATION sphcore)
 endif()

@@ -6,6 +6,7 @@
 namespace py = pybind11;
 
 void register_kernels(py::module_& m);
+void register_interpolate(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "sphcore compiled core (private: import sphcore instead)";
@@ -16,4 +17,5 @@ PYBIND11_MODULE(_core, m) {
   m.attr("has_openmp") = false;
 #endif
   register_kernels(m);
+  register_interpolate(m);
 }

@@ -10,21 +10,41 @@ from __future__ import annotations
 from pathlib import Path
 
 from . import _core
+from .interpolate import (
+    Diagnostics,
+    Interpolator,
+    curl,
+    density,
+    divergence,
+    gradient,
+    grid_points,
+    interpolate,
+    to_grid,
+)
 from .kernels import Kernel, KernelSpec, kernel, kernel_catalogue, kernel_names
 
 __version__: str = _core.__version__
 has_openmp: bool = bool(_core.has_openmp)
 
 __all__ = [
+    "Diagnostics",
+    "Interpolator",
     "Kernel",
     "KernelSpec",
     "__version__",
+    "curl",
+    "density",
+    "divergence",
     "get_cmake_dir",
     "get_include",
+    "gradient",
+    "grid_points",
     "has_openmp",
+    "interpolate",
     "kernel",
     "kernel_catalogue",
     "kernel_names",
+    "to_grid",
 ]
 
 

@@ -30,3 +30,51 @@ class Kernel:
     def gradW(self, dx: NDArray[np.float64], h: NDArray[np.float64]) -> NDArray[np.float64]: ...
 
 def kernel_catalogue() -> list[tuple[str, list[str], list[tuple[str, float, bool, str]], str]]: ...
+
+def max_threads() -> int: ...
+
+class NeighbourSum:
+    def __init__(
+        self,
+        positions: NDArray[np.float64],
+        h: NDArray[np.float64],
+        kernel: Kernel,
+        box: NDArray[np.float64],
+        cells_per_support: float = ...,
+    ) -> None: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def size(self) -> int: ...
+    def evaluate(
+        self,
+        fields: NDArray[np.float64],
+        volumes: NDArray[np.float64],
+        at: NDArray[np.float64],
+        h_query: NDArray[np.float64],
+        h_mode: str,
+        correction: str,
+        normalize: bool,
+        values: bool,
+        gradients: bool,
+        diagnostics: bool,
+        max_condition: float,
+        threads: int,
+        chunk_size: int = ...,
+    ) -> tuple[
+        NDArray[np.float64] | None,
+        NDArray[np.float64] | None,
+        NDArray[np.int64] | None,
+        NDArray[np.float64] | None,
+        NDArray[np.float64] | None,
+    ]: ...
+    def scatter_to_grid(
+        self,
+        fields: NDArray[np.float64],
+        volumes: NDArray[np.float64],
+        lo: NDArray[np.float64],
+        spacing: NDArray[np.float64],
+        shape: NDArray[np.int64],
+        normalize: bool,
+        threads: int,
+    ) -> NDArray[np.float64]: ...

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import numbers
 from typing import Any
 
@@ -34,7 +35,8 @@ def as_float_array(name: str, value: Any) -> FloatArray:
 
 def _first_bad(mask: NDArray[np.bool_]) -> str:
     index = np.unravel_index(int(np.argmax(mask)), mask.shape) if mask.ndim else ()
-    return f" at index {index[0] if len(index) == 1 else index}" if index != () else ""
+    where = tuple(int(i) for i in index)
+    return f" at index {where[0] if len(where) == 1 else where}" if where != () else ""
 
 
 def require_finite(name: str, array: FloatArray) -> FloatArray:
@@ -84,3 +86,136 @@ def broadcast(names: tuple[str, str], a: FloatArray, b: FloatArray) -> tuple[Flo
             f"`{names[1]}` of shape {b.shape} does not broadcast against `{names[0]}` of shape {a.shape}"
         ) from error
     return np.asarray(x, order="C"), np.asarray(y, order="C")
+
+
+# -- interpolation ----------------------------------------------------------------------------------
+
+
+def require_query_points(name: str, value: Any, dim: int) -> FloatArray:
+    """A finite (M, dim) array of query points."""
+    array = as_float_array(name, value)
+    if array.ndim != 2 or array.shape[1] != dim:
+        raise ValueError(f"`{name}` must have shape (M, {dim}) like `positions`, got {array.shape}")
+    return require_finite(name, array)
+
+
+def require_per_particle(name: str, value: Any, n: int, *, scalar_ok: bool = True) -> FloatArray:
+    """A finite array of shape (n,), or a scalar broadcast to it."""
+    array = as_float_array(name, value)
+    if array.ndim == 0 and scalar_ok:
+        array = np.full(n, float(array))
+    if array.shape != (n,):
+        expected = f"a scalar or shape ({n},)" if scalar_ok else f"shape ({n},)"
+        raise ValueError(f"`{name}` must be {expected} (one value per particle), got shape {array.shape}")
+    return array
+
+
+def require_fields(name: str, value: Any, n: int) -> FloatArray:
+    """Particle fields of shape (n,) or (n, F), finite."""
+    array = as_float_array(name, value)
+    if array.ndim not in (1, 2) or array.shape[0] != n:
+        raise ValueError(f"`{name}` must have shape ({n},) or ({n}, F) (one row per particle), got {array.shape}")
+    return require_finite(name, array)
+
+
+def require_vectors(name: str, value: Any, n: int, dim: int) -> FloatArray:
+    """A vector field of shape (n, dim), finite."""
+    array = as_float_array(name, value)
+    if array.shape != (n, dim):
+        raise ValueError(f"`{name}` must have shape ({n}, {dim}) (one {dim}-vector per particle), got {array.shape}")
+    return require_finite(name, array)
+
+
+def require_smoothing(name: str, value: Any, n: int, count_name: str = "particle") -> FloatArray:
+    """Smoothing lengths: a scalar (returned with shape (1,)) or one per point, finite and > 0."""
+    array = as_float_array(name, value)
+    if array.ndim > 1 or (array.ndim == 1 and array.shape[0] != n):
+        raise ValueError(f"`{name}` must be a scalar or have shape ({n},) (one per {count_name}), got {array.shape}")
+    require_positive(name, array)
+    return array.reshape(-1) if array.ndim == 1 else array.reshape(1)
+
+
+def require_choice(name: str, value: Any, choices: tuple[Any, ...]) -> Any:
+    if not any(value is c or (isinstance(value, str) and value == c) for c in choices):
+        listed = ", ".join(repr(c) for c in choices)
+        raise ValueError(f"`{name}` must be one of {listed}, got {value!r}")
+    return value
+
+
+def require_flag(name: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"`{name}` must be a bool, got {_describe(value)}")
+    return bool(value)
+
+
+def require_workers(value: Any, available: int) -> int:
+    """scipy's convention: a positive thread count, or -1 for every core."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"`workers` must be an integer (>= 1, or -1 for all cores), got {_describe(value)}")
+    if int(value) == -1:
+        return max(1, available)
+    if int(value) < 1:
+        raise ValueError(f"`workers` must be >= 1, or -1 for all cores, got {value}")
+    return int(value)
+
+
+def require_max_condition(value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"`max_condition` must be a real number, got {_describe(value)}")
+    if not float(value) >= 1.0:  # also rejects NaN; +inf disables the fallback
+        raise ValueError(f"`max_condition` must be >= 1, got {value!r}")
+    return float(value)
+
+
+def require_box(value: Any, dim: int) -> FloatArray:
+    """A periodic box as one length per axis (0 marks an open axis).
+
+    Accepts None (open), a scalar (the same period on every axis) or a sequence of D entries,
+    each a length > 0 or None.
+    """
+    if value is None:
+        return np.zeros(dim)
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"`box` must be None, a number or a sequence of {dim} lengths, got {_describe(value)}")
+    if isinstance(value, numbers.Real) or (isinstance(value, np.ndarray) and value.ndim == 0):
+        entries: list[Any] = [value] * dim
+    else:
+        try:
+            entries = list(value)
+        except TypeError:
+            raise TypeError(f"`box` must be None, a number or a sequence of {dim} lengths, got {_describe(value)}") from None
+    if len(entries) != dim:
+        raise ValueError(f"`box` must have {dim} entries (one per axis), got {len(entries)}: {value!r}")
+    lengths = np.zeros(dim)
+    for axis, entry in enumerate(entries):
+        if entry is None:
+            continue
+        if isinstance(entry, bool) or not isinstance(entry, (numbers.Real, np.floating, np.integer)):
+            raise TypeError(f"`box` entries must be lengths or None, got {_describe(entry)} for axis {axis}")
+        length = float(entry)
+        if not (math.isfinite(length) and length > 0):
+            raise ValueError(f"`box` lengths must be finite and > 0, got {entry!r} for axis {axis}")
+        lengths[axis] = length
+    return lengths
+
+
+def require_inside_box(name: str, points: FloatArray, box: FloatArray) -> None:
+    """Every coordinate on a periodic axis lies in [0, L)."""
+    for axis in np.flatnonzero(box > 0):
+        column = points[:, axis]
+        bad = (column < 0) | (column >= box[axis])
+        if bad.any():
+            index = int(np.argmax(bad))
+            raise ValueError(
+                f"`{name}` must lie in [0, {box[axis]:g}) on periodic axis {axis}, got {float(column[index])!r} at index {index}"
+            )
+
+
+def require_box_fits(box: FloatArray, support: float, what: str) -> None:
+    """A periodic length is at least twice the largest support radius (minimum image is unique)."""
+    for axis in np.flatnonzero(box > 0):
+        if box[axis] < 2.0 * support:
+            raise ValueError(
+                f"`box` length {box[axis]:g} on axis {axis} is shorter than twice the kernel support "
+                f"{support:g} ({what}); the minimum image would not be unique"
+            )

@@ -6,9 +6,13 @@
 
 namespace sphcore {
 
-/// Positions or vectors, #N by D, row-major (one point per row), D fixed at compile time.
+/// Positions or vectors, #N by D, row-major (one point per row), D fixed at compile time. Eigen
+/// rejects a row-major single column, so D = 1 uses the column-major type (the same memory layout).
 template <class Scalar, int D>
-using PointsRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, D, Eigen::RowMajor>>;
+using PointsMatrix = Eigen::Matrix<Scalar, Eigen::Dynamic, D, D == 1 ? Eigen::ColMajor : Eigen::RowMajor>;
+
+template <class Scalar, int D>
+using PointsRef = Eigen::Ref<const PointsMatrix<Scalar, D>>;
 
 /// A single point in D dimensions.
 template <class Scalar, int D>

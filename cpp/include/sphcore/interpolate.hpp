@@ -1,0 +1,890 @@
+// SPH summation interpolation at arbitrary points.
+//
+// For particles x_j (#N by D) with volumes V_j (#N) and fields A_j (#N by F), at query points y_i
+// (#M by D):
+//   values     A(y) = sum_j V_j A_j W(y - x_j, h)                       (#M by F)
+//   gradients  grad A(y) = sum_j V_j A_j grad_y W(y - x_j, h)           (#M by F by D, row-major)
+// optionally Shepard-normalised or corrected (correction.hpp), with per-point diagnostics: the
+// number of particles with |y - x_j| <= R h, the kernel sum sum_j V_j W, and the condition number
+// of the correction matrix (NaN without a correction). Summation density is the value of the field
+// 1 with V_j = m_j.
+//
+// Smoothing length of a pair (y_i, x_j), SmoothingMode:
+//   query      h_i, one per query point, or one for all (gather; also the constant-h case)
+//   particle   h_j, each particle's own (scatter, what SPLASH and sarracen render with)
+//   symmetric  (h_i + h_j) / 2
+//
+// Threads and determinism: queries are processed in the spatial order of the grid, in chunks;
+// within a chunk OpenMP shares out the queries, and each output row is written by exactly one
+// thread after a fixed-order summation, so results are bit-identical for any thread count.
+// Between chunks the caller's should_stop() is called on the calling thread; when it returns true
+// the evaluation stops and returns false (outputs are then incomplete). No exception escapes an
+// OpenMP region: the first one is captured and rethrown after it. No allocation per query.
+//
+// Thread safety: a NeighbourSum is immutable once built; evaluate() may be called concurrently.
+//
+// Speed: the value loops are written to vectorise; with GCC or Clang compile with OpenMP (or
+// -fopenmp-simd) and -fno-math-errno -fno-trapping-math, which allow it without changing any
+// computed value.
+#pragma once
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "sphcore/correction.hpp"
+#include "sphcore/kernels.hpp"
+#include "sphcore/neighbour_grid.hpp"
+#include "sphcore/types.hpp"
+
+// `#pragma omp simd reduction(...)` where OpenMP is on: it lets the compiler vectorise the sums
+// of the pair loops (in an order fixed at compile time, so results stay deterministic).
+// SPHCORE_OMP(...) is `#pragma omp ...` with OpenMP and nothing without (no unknown-pragma warnings).
+#ifdef _OPENMP
+#define SPHCORE_PRAGMA(x) _Pragma(#x)
+#define SPHCORE_OMP(...) SPHCORE_PRAGMA(omp __VA_ARGS__)
+#define SPHCORE_SIMD_REDUCTION(...) SPHCORE_PRAGMA(omp simd reduction(__VA_ARGS__))
+#define SPHCORE_SIMD SPHCORE_PRAGMA(omp simd)
+#else
+#define SPHCORE_OMP(...)
+#define SPHCORE_SIMD_REDUCTION(...)
+#define SPHCORE_SIMD
+#endif
+
+namespace sphcore {
+
+enum class SmoothingMode { query, particle, symmetric };
+enum class Correction { none, bonet_lok, linear };
+
+/// What to compute. `normalize` (Shepard) and `correction` are mutually exclusive.
+struct InterpolationRequest {
+  bool values = true;
+  bool gradients = false;
+  bool normalize = false;
+  Correction correction = Correction::none;
+  SmoothingMode smoothing = SmoothingMode::particle;
+  double max_condition = 1e10;  // above it a correction falls back to Shepard
+  int threads = 1;
+  Index chunk_size = 8192;  // queries between two should_stop() calls
+};
+
+/// Caller-owned output buffers, row-major; a null pointer means "not wanted".
+struct InterpolationOutput {
+  double* values = nullptr;          // #M by F
+  double* gradients = nullptr;       // #M by F by D
+  std::int64_t* neighbours = nullptr;  // #M
+  double* kernel_sum = nullptr;      // #M
+  double* condition = nullptr;       // #M
+};
+
+/// Number of threads OpenMP would use by default (1 without OpenMP).
+inline int max_threads() {
+#ifdef _OPENMP
+  return omp_get_max_threads();
+#else
+  return 1;
+#endif
+}
+
+namespace detail {
+
+// floor and ceil for values well inside the Index range: std::floor is a library call on baseline
+// x86-64 (no SSE4.1), and these run for every row of grid points a particle touches.
+inline Index floor_index(double v) {
+  const Index i = static_cast<Index>(v);
+  return i - (v < double(i) ? 1 : 0);
+}
+inline Index ceil_index(double v) {
+  const Index i = static_cast<Index>(v);
+  return i + (v > double(i) ? 1 : 0);
+}
+
+// Which kernel moments the pair loop accumulates: W only (values), or W, grad W and the
+// correction moments (gradients and corrections).
+enum class Moments { values, full };
+
+// Per-query accumulators, in one caller-provided buffer (allocated once per thread).
+template <int D>
+struct Accumulator {
+  double s0 = 0;
+  std::int64_t count = 0;
+  double* a0;  // F
+  double* ag;  // F * D
+  double* a1;  // F * D
+  Vector<double, D> s1, m1;
+  Eigen::Matrix<double, D, D> m2, g2;
+
+  static Index buffer_size(Index fields) { return fields * (1 + 2 * D); }
+  Accumulator(double* buffer, Index fields) : a0(buffer), ag(buffer + fields), a1(buffer + fields * (1 + D)) {}
+  void reset(Index fields, Moments moments) {
+    s0 = 0;
+    count = 0;
+    std::fill(a0, a0 + fields, 0.0);
+    if (moments != Moments::values) {
+      std::fill(ag, ag + fields * D, 0.0);
+      s1.setZero();
+    }
+    if (moments == Moments::full) {
+      std::fill(a1, a1 + fields * D, 0.0);
+      m1.setZero();
+      m2.setZero();
+      g2.setZero();
+    }
+  }
+};
+
+}  // namespace detail
+
+/// Particles binned once for many summations. Search is the neighbour search (CellGrid<D>, or
+/// anything with the interface documented in neighbour_grid.hpp).
+template <int D, class Search = CellGrid<D>>
+class NeighbourSum {
+ public:
+  using Point = Vector<double, D>;
+
+  /// positions #N by D; h: one smoothing length for all (size 1) or one per particle (size N),
+  /// finite and > 0 (checked by the caller); support_radius: the kernel's R, used to size cells;
+  /// cells_per_support: cells per support radius R h_max (2 visits ~5^D cells per query).
+  NeighbourSum(PointsRef<double, D> positions, ColumnRef<double> h, double support_radius, const PeriodicBox<D>& box,
+               double cells_per_support = 2.0)
+      : box_(box) {
+    const Index n = positions.rows();
+    if (h.size() != 1 && h.size() != n)
+      throw std::invalid_argument("h must have size 1 or N = " + std::to_string(n) + ", got " +
+                                  std::to_string(h.size()));
+    constant_h_ = h.size() == 1;
+    h_max_ = h.size() ? h.maxCoeff() : 1.0;
+    const double cell = support_radius * h_max_ / std::max(cells_per_support, 1e-3);
+    search_ = Search(positions, cell, box, 4 * n + 64);
+    if (!constant_h_) {
+      sorted_h_.resize(static_cast<std::size_t>(n));
+      for (Index s = 0; s < n; ++s) sorted_h_[s] = h(search_.order()[s]);
+    } else {
+      h_constant_ = h(0);
+    }
+  }
+
+  Index size() const { return static_cast<Index>(search_.size()); }
+  const Search& search() const { return search_; }
+  bool constant_h() const { return constant_h_; }
+  double h_max() const { return h_max_; }
+
+  /// Evaluates `request` with `kernel` for fields #N by F and volumes #N at points `at` #M by D;
+  /// h_query has size 1 or M (or 0 when the mode does not use it). Returns false if stopped.
+  template <class Kernel, class StopFn>
+  bool evaluate(const Kernel& kernel, FieldsRef<double> fields, ColumnRef<double> volumes, PointsRef<double, D> at,
+                ColumnRef<double> h_query, const InterpolationRequest& request, const InterpolationOutput& out,
+                StopFn&& should_stop) const {
+    const Index n = size();
+    if (fields.rows() != n || volumes.size() != n)
+      throw std::invalid_argument("fields and volumes must have one row per particle");
+    SmoothingMode mode = request.smoothing;
+    // Scatter with one h for all particles is the constant-h case.
+    const Eigen::Matrix<double, 1, 1> particle_h(h_constant_);
+    if (mode == SmoothingMode::particle && constant_h_) {
+      mode = SmoothingMode::query;
+      return evaluate_in(kernel, fields, volumes, at, ColumnRef<double>(particle_h), mode, request, out, should_stop);
+    }
+    return evaluate_in(kernel, fields, volumes, at, h_query, mode, request, out, should_stop);
+  }
+
+ private:
+  template <class Kernel, class StopFn>
+  bool evaluate_in(const Kernel& kernel, FieldsRef<double> fields, ColumnRef<double> volumes, PointsRef<double, D> at,
+                   ColumnRef<double> h_query, SmoothingMode mode, const InterpolationRequest& request,
+                   const InterpolationOutput& out, StopFn&& should_stop) const {
+    const Index n = size(), m = at.rows(), nf = fields.cols();
+    if (mode != SmoothingMode::particle) {
+      if (h_query.size() != 1 && h_query.size() != m)
+        throw std::invalid_argument("h_query must have size 1 or M = " + std::to_string(m));
+    }
+    if (m == 0) return true;
+
+    // Particle data in the search's order: volumes, volume-weighted fields, per-particle h.
+    const auto& order = search_.order();
+    std::vector<double> weight(static_cast<std::size_t>(n)), weighted(static_cast<std::size_t>(n * nf));
+    for (Index s = 0; s < n; ++s) {
+      const Index j = order[s];
+      weight[s] = volumes(j);
+      for (Index f = 0; f < nf; ++f) weighted[s * nf + f] = volumes(j) * fields(j, f);
+    }
+    std::vector<double> inverse_h, norm, reach2, hs;
+    if (mode != SmoothingMode::query) {
+      const double sigma = kernel.sigma(D);
+      const double R = double(Kernel::radius());
+      inverse_h.resize(static_cast<std::size_t>(n));
+      norm.resize(static_cast<std::size_t>(n));
+      reach2.resize(static_cast<std::size_t>(n));
+      hs.resize(static_cast<std::size_t>(n));
+      for (Index s = 0; s < n; ++s) {
+        hs[s] = constant_h_ ? h_constant_ : sorted_h_[s];
+        inverse_h[s] = 1.0 / hs[s];
+        norm[s] = sigma * detail::inverse_power<D>(hs[s]);
+        reach2[s] = (R * hs[s]) * (R * hs[s]) * (1 + 1e-12);
+      }
+    }
+
+    // Queries in spatial order, by a counting sort on their cell.
+    std::vector<Index> query_order(static_cast<std::size_t>(m));
+    {
+      const Index keys = std::max<Index>(search_.key_count(), 1);
+      std::vector<Index> start(static_cast<std::size_t>(keys + 1), 0), key(static_cast<std::size_t>(m));
+      for (Index i = 0; i < m; ++i) {
+        key[i] = n > 0 ? search_.sort_key(at.row(i).transpose()) : 0;
+        ++start[key[i] + 1];
+      }
+      for (Index k = 0; k < keys; ++k) start[k + 1] += start[k];
+      for (Index i = 0; i < m; ++i) query_order[start[key[i]]++] = i;
+    }
+
+    const detail::Moments moments = request.correction != Correction::none || request.gradients
+                                        ? detail::Moments::full
+                                        : detail::Moments::values;
+    Job job{fields,        at,         h_query,       request,   out, weight.data(), weighted.data(),
+            inverse_h.data(), norm.data(), reach2.data(), hs.data(), nf,  mode};
+    const Index chunk = std::max<Index>(request.chunk_size, 1);
+    const int threads = std::max(1, request.threads);
+    for (Index first = 0; first < m; first += chunk) {
+      if (first > 0 && should_stop()) return false;
+      const Index last = std::min(m, first + chunk);
+      dispatch(kernel, moments, mode, job, query_order.data(), first, last, threads);
+    }
+    return true;
+  }
+
+ public:
+  /// Interpolation onto the points of a regular grid by scattering each particle onto the grid
+  /// points inside its own support (the "scatter" convention: h_j per particle): the same sums as
+  /// evaluate() at those points, in another order (so equal to rounding). Grid point i has
+  /// coordinates lo[a] + (i[a] + 1/2) spacing[a]; `values` is #prod(shape) by F, C order (the
+  /// last axis fastest); with `normalize` the Shepard value (NaN where nothing contributes).
+  /// Threads share out slabs along axis 0, each slab written by one thread after a fixed-order
+  /// sum, so results are bit-identical for any thread count. Returns false if stopped.
+  template <class Kernel, class StopFn>
+  bool scatter_to_grid(const Kernel& kernel, FieldsRef<double> fields, ColumnRef<double> volumes,
+                       const std::array<double, D>& lo, const std::array<double, D>& spacing,
+                       const std::array<Index, D>& shape, bool normalize, int threads, double* values,
+                       StopFn&& should_stop) const {
+    (void)threads;  // unused without OpenMP
+    const Index n = size(), nf = fields.cols();
+    if (fields.rows() != n || volumes.size() != n)
+      throw std::invalid_argument("fields and volumes must have one row per particle");
+    Index m = 1;
+    for (int a = 0; a < D; ++a) {
+      if (shape[a] < 1 || !(spacing[a] > 0)) throw std::invalid_argument("grid shape and spacing must be positive");
+      m *= shape[a];
+    }
+    std::fill(values, values + m * nf, 0.0);
+    std::vector<double> kernel_sum(normalize ? static_cast<std::size_t>(m) : 0, 0.0);
+    constexpr double R = double(Kernel::radius());
+    const auto& order = search_.order();
+    std::vector<double> weight(static_cast<std::size_t>(n)), weighted(static_cast<std::size_t>(n * nf));
+    for (Index s = 0; s < n; ++s) {
+      weight[s] = volumes(order[s]);
+      for (Index f = 0; f < nf; ++f) weighted[s * nf + f] = volumes(order[s]) * fields(order[s], f);
+    }
+    // Tasks are runs of points along axis 0 (single planes in 2D and 3D). Each particle image
+    // along axis 0 is bucketed by the task holding its position (clamped to the grid), so a task
+    // only visits the buckets within reach.
+    const Index run = D == 1 ? 256 : 1;
+    const Index tasks = (shape[0] + run - 1) / run;
+    const double extent0 = double(shape[0]) * spacing[0];
+    std::vector<Index> bucket_start(static_cast<std::size_t>(tasks + 1), 0);
+    std::vector<Index> entry_particle;
+    std::vector<double> entry_shift;
+    std::vector<Index> entry_bucket;
+    double reach_max = 0;
+    for (Index s = 0; s < n; ++s) {
+      const double reach = R * particle_h(s);
+      reach_max = std::max(reach_max, reach);
+      const double x0 = search_.coordinate(0)[s];
+      Index k_first = 0, k_last = 0;
+      if (box_.periodic(0)) {
+        const double L = box_.length[0];
+        k_first = static_cast<Index>(std::ceil((lo[0] - reach - x0) / L));
+        k_last = static_cast<Index>(std::floor((lo[0] + extent0 + reach - x0) / L));
+      }
+      for (Index k = k_first; k <= k_last; ++k) {
+        const double shift = box_.periodic(0) ? double(k) * box_.length[0] : 0.0;
+        const double pos = x0 + shift;
+        if (pos + reach < lo[0] - spacing[0] || pos - reach > lo[0] + extent0 + spacing[0]) continue;
+        const double cell = std::floor((pos - lo[0]) / spacing[0]);
+        const Index point = static_cast<Index>(std::max(0.0, std::min(double(shape[0] - 1), cell)));
+        entry_particle.push_back(s);
+        entry_shift.push_back(shift);
+        entry_bucket.push_back(point / run);
+        ++bucket_start[point / run + 1];
+      }
+    }
+    for (Index b = 0; b < tasks; ++b) bucket_start[b + 1] += bucket_start[b];
+    std::vector<Index> entries(entry_particle.size());
+    {
+      std::vector<Index> fill(bucket_start.begin(), bucket_start.end() - 1);
+      for (std::size_t e = 0; e < entry_particle.size(); ++e) entries[fill[entry_bucket[e]]++] = Index(e);
+    }
+    const Index task_reach = static_cast<Index>(std::ceil(reach_max / (spacing[0] * double(run)))) + 1;
+    const double sigma = kernel.sigma(D);
+    double* sums = normalize ? kernel_sum.data() : nullptr;
+    std::array<std::vector<double>, D> coordinates;  // the grid points' coordinates on each axis
+    std::array<const double*, D> grid;
+    for (int a = 0; a < D; ++a) {
+      coordinates[a].resize(static_cast<std::size_t>(shape[a]));
+      for (Index i = 0; i < shape[a]; ++i) coordinates[a][i] = lo[a] + (double(i) + 0.5) * spacing[a];
+      grid[a] = coordinates[a].data();
+    }
+
+    const Index chunk = std::max<Index>(1, 4096 / std::max<Index>(1, m / std::max<Index>(tasks, 1) / 64 + 1));
+    for (Index first = 0; first < tasks; first += chunk) {
+      if (first > 0 && should_stop()) return false;
+      const Index last = std::min(tasks, first + chunk);
+      std::exception_ptr error;
+SPHCORE_OMP(parallel for schedule(dynamic, 1) num_threads(std::max(1, threads)))
+      for (Index task = first; task < last; ++task) {
+        try {
+          const Index p0 = task * run, p1 = std::min(shape[0], p0 + run);
+          const Index b0 = std::max<Index>(0, task - task_reach), b1 = std::min<Index>(tasks, task + task_reach + 1);
+          for (Index e = bucket_start[b0]; e < bucket_start[b1]; ++e) {
+            const Index entry = entries[e];
+            const Index s = entry_particle[entry];
+            const double h = particle_h(s);
+            Point pos;
+            for (int a = 0; a < D; ++a) pos[a] = search_.coordinate(a)[s];
+            pos[0] += entry_shift[entry];
+            const ScatterParticle particle{pos, (R * h) * (R * h) * (1 + 1e-12), 1.0 / h,
+                                           sigma * detail::inverse_power<D>(h), weight[s], weighted.data() + s * nf};
+            scatter_axis<0>(kernel, particle, grid, lo, spacing, shape, p0, p1, nf, 0.0, Index(0), values, sums);
+          }
+        } catch (...) {
+SPHCORE_OMP(critical(sphcore_scatter_error))
+          if (!error) error = std::current_exception();
+        }
+      }
+      if (error) std::rethrow_exception(error);
+    }
+    if (normalize) {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      for (Index i = 0; i < m; ++i)
+        for (Index f = 0; f < nf; ++f) values[i * nf + f] = kernel_sum[i] != 0 ? values[i * nf + f] / kernel_sum[i] : nan;
+    }
+    return true;
+  }
+
+ private:
+  double particle_h(Index s) const { return constant_h_ ? h_constant_ : sorted_h_[s]; }
+
+  struct ScatterParticle {
+    Point position;
+    double reach2, inverse_h, norm, weight;
+    const double* weighted;  // F values
+  };
+
+  // Visits the grid points of axes Axis.. within the particle's support (each periodic image
+  // whose support meets the grid), given the squared distance `used` on the earlier axes and the
+  // linear index `base` of the earlier axes.
+  template <int Axis, class Kernel>
+  void scatter_axis(const Kernel& kernel, const ScatterParticle& p, const std::array<const double*, D>& grid,
+                    const std::array<double, D>& lo,
+                    const std::array<double, D>& spacing, const std::array<Index, D>& shape, Index p0, Index p1,
+                    Index nf, double used, Index base, double* values, double* sums) const {
+    const double remaining = p.reach2 - used;
+    if (remaining < 0) return;
+    const double extent = std::sqrt(remaining);
+    Index k_first = 0, k_last = 0;
+    const double length = box_.length[Axis];
+    if (Axis > 0 && box_.periodic(Axis)) {
+      const double top = lo[Axis] + double(shape[Axis]) * spacing[Axis];
+      k_first = static_cast<Index>(std::ceil((lo[Axis] - extent - p.position[Axis]) / length));
+      k_last = static_cast<Index>(std::floor((top + extent - p.position[Axis]) / length));
+    }
+    const Index limit_lo = Axis == 0 ? p0 : 0, limit_hi = Axis == 0 ? p1 - 1 : shape[Axis] - 1;
+    for (Index k = k_first; k <= k_last; ++k) {
+      const double c = p.position[Axis] + (k != 0 ? double(k) * length : 0.0);
+      // Point indices whose centre may lie within `extent` of c (one spare on each side; the
+      // kernel is zero beyond its support).
+      // The point indices i with |lo + (i + 1/2) spacing - c| <= extent (the extent carries the
+      // margin of reach2, and the kernel is zero beyond its support anyway).
+      const double from = (c - extent - lo[Axis]) / spacing[Axis] - 0.5;
+      const double to = (c + extent - lo[Axis]) / spacing[Axis] - 0.5;
+      if (!(from <= double(limit_hi) && to >= double(limit_lo))) continue;
+      const Index i0 = from <= double(limit_lo) ? limit_lo : detail::ceil_index(from);
+      const Index i1 = to >= double(limit_hi) ? limit_hi : detail::floor_index(to);
+      if constexpr (Axis + 1 < D) {
+        for (Index i = i0; i <= i1; ++i) {
+          const double d = grid[Axis][i] - c;
+          scatter_axis<Axis + 1>(kernel, p, grid, lo, spacing, shape, p0, p1, nf, used + d * d, base * shape[Axis] + i,
+                                 values, sums);
+        }
+      } else {
+        constexpr double R = double(Kernel::radius());
+        const double* g = grid[Axis];
+        const double inverse_h = p.inverse_h, norm = p.norm;
+        const Index row = base;  // (D > 1) linear index of the row; the point is row * n + i
+        const Index n_last = Axis == 0 ? 0 : shape[Axis];
+        if (nf == 1) {
+          double* out = values + row * n_last;
+          const double A = p.weighted[0], V = p.weight;
+          double* sum = sums ? sums + row * n_last : nullptr;
+          if (sum) {
+            SPHCORE_SIMD
+            for (Index i = i0; i <= i1; ++i) {
+              const double d = g[i] - c;
+              const double w = norm * kernel.template f<D>(std::sqrt(used + d * d) * inverse_h);
+              out[i] += A * w;
+              sum[i] += V * w;
+            }
+          } else {
+            SPHCORE_SIMD
+            for (Index i = i0; i <= i1; ++i) {
+              const double d = g[i] - c;
+              out[i] += A * (norm * kernel.template f<D>(std::sqrt(used + d * d) * inverse_h));
+            }
+          }
+        } else {
+          for (Index i = i0; i <= i1; ++i) {
+            const double d = g[i] - c;
+            const double q = std::sqrt(used + d * d) * inverse_h;
+            if (q > R) continue;
+            const double w = norm * kernel.template f<D>(q);
+            double* out = values + (row * n_last + i) * nf;
+            for (Index f = 0; f < nf; ++f) out[f] += p.weighted[f] * w;
+            if (sums) sums[row * n_last + i] += p.weight * w;
+          }
+        }
+      }
+    }
+  }
+
+  struct Job {
+    FieldsRef<double> fields;
+    PointsRef<double, D> at;
+    ColumnRef<double> h_query;
+    const InterpolationRequest& request;
+    const InterpolationOutput& out;
+    const double* weight;
+    const double* weighted;
+    const double* inverse_h;  // per sorted particle (particle and symmetric modes)
+    const double* norm;       // sigma_D / h^D
+    const double* reach2;     // (R h)^2, with a relative margin of 1e-12
+    const double* h;
+    Index nf;
+    SmoothingMode mode;
+  };
+
+  // Two pair loops per kernel and dimension: smoothing length per query or per particle
+  // (symmetric is the per-particle loop with a run-time flag), values only or every moment.
+  template <class Kernel>
+  void dispatch(const Kernel& kernel, detail::Moments moments, SmoothingMode mode, const Job& job,
+                const Index* query_order, Index first, Index last, int threads) const {
+    using detail::Moments;
+    const bool full = moments == Moments::full;
+    if (mode == SmoothingMode::query) {
+      if (full) return run<Moments::full, SmoothingMode::query>(kernel, job, query_order, first, last, threads);
+      return run<Moments::values, SmoothingMode::query>(kernel, job, query_order, first, last, threads);
+    }
+    if (full) return run<Moments::full, SmoothingMode::particle>(kernel, job, query_order, first, last, threads);
+    return run<Moments::values, SmoothingMode::particle>(kernel, job, query_order, first, last, threads);
+  }
+
+  template <detail::Moments Mo, SmoothingMode Mode, class Kernel>
+  void run(const Kernel& kernel, const Job& job, const Index* query_order, Index first, Index last,
+           int threads) const {
+    (void)threads;  // unused without OpenMP
+    std::exception_ptr error;
+SPHCORE_OMP(parallel num_threads(threads))
+    {
+      std::vector<double> buffer;
+      try {
+        buffer.resize(static_cast<std::size_t>(detail::Accumulator<D>::buffer_size(job.nf)));
+      } catch (...) {
+SPHCORE_OMP(critical(sphcore_interpolate_error))
+        if (!error) error = std::current_exception();
+      }
+      Candidates candidates;
+      if (!buffer.empty()) {
+        detail::Accumulator<D> acc(buffer.data(), job.nf);
+SPHCORE_OMP(for schedule(dynamic, 64))
+        for (Index t = first; t < last; ++t) {
+          try {
+            const Index i = query_order[t];
+            query<Mo, Mode>(kernel, job, i, acc, candidates);
+            finish<Mo>(job, i, acc);
+          } catch (...) {
+SPHCORE_OMP(critical(sphcore_interpolate_error))
+            if (!error) error = std::current_exception();
+          }
+        }
+      }
+    }
+    if (error) std::rethrow_exception(error);
+  }
+
+  // The candidate neighbours of a cell of queries, copied contiguously (structure of arrays) with
+  // their periodic images applied: the pair loops then stream through plain arrays. A buffer
+  // is a function of (cell, search radius) only, so reusing it for the next query of the same
+  // cell changes nothing in the result. Grows only when a cell has more candidates than any
+  // before it (amortised, not per query).
+  struct Candidates {
+    std::array<std::vector<double>, D> x;
+    std::vector<double> weight, weighted, inverse_h, norm, reach2, h, scratch, kernel_values;
+    std::vector<Index> selected;
+    Index size = 0;
+    bool reusable = false;
+    std::array<Index, D> cell{};
+    double radius = -1;
+
+    void grow(Index needed, Index nf, bool per_particle) {
+      if (Index(weight.size()) >= needed) return;
+      const std::size_t n = static_cast<std::size_t>(std::max<Index>(needed, 2 * Index(weight.size())));
+      for (auto& column : x) column.resize(n);
+      weight.resize(n);
+      weighted.resize(n * static_cast<std::size_t>(nf));
+      scratch.resize(n);
+      kernel_values.resize(n);
+      selected.resize(n);
+      if (per_particle) {
+        inverse_h.resize(n);
+        norm.resize(n);
+        reach2.resize(n);
+        h.resize(n);
+      }
+    }
+  };
+
+  // Fills `cand` with every particle near the box [lo, hi]. Fields are stored field-major
+  // (weighted[f * capacity + t]) so that each field's sum streams.
+  void gather(const Job& job, const Point& lo, const Point& hi, double radius, bool per_particle,
+              Candidates& cand) const {
+    Index count = 0;
+    search_.for_each_candidate_range(lo, hi, radius, [&](Index begin, Index end, const Point&) { count += end - begin; });
+    cand.grow(count, job.nf, per_particle);
+    const Index capacity = Index(cand.weight.size());
+    Index t = 0;
+    search_.for_each_candidate_range(lo, hi, radius, [&](Index begin, Index end, const Point& shift) {
+      for (int a = 0; a < D; ++a) {
+        const double* X = search_.coordinate(a);
+        double* out = cand.x[a].data() + t;
+        for (Index s = begin; s < end; ++s) out[s - begin] = X[s] + shift[a];
+      }
+      std::copy(job.weight + begin, job.weight + end, cand.weight.data() + t);
+      for (Index f = 0; f < job.nf; ++f)
+        for (Index s = begin; s < end; ++s) cand.weighted[f * capacity + t + (s - begin)] = job.weighted[s * job.nf + f];
+      if (per_particle) {
+        std::copy(job.inverse_h + begin, job.inverse_h + end, cand.inverse_h.data() + t);
+        std::copy(job.norm + begin, job.norm + end, cand.norm.data() + t);
+        std::copy(job.reach2 + begin, job.reach2 + end, cand.reach2.data() + t);
+        std::copy(job.h + begin, job.h + end, cand.h.data() + t);
+      }
+      t += end - begin;
+    });
+    cand.size = t;
+  }
+
+  // Accumulates the moments of query i.
+  template <detail::Moments Mo, SmoothingMode Mode, class Kernel>
+  void query(const Kernel& kernel, const Job& job, Index i, detail::Accumulator<D>& acc, Candidates& cand) const {
+    using detail::Moments;
+    constexpr double R = double(Kernel::radius());
+    const Index nf = job.nf;
+    acc.reset(nf, Mo);
+    const Point y = job.at.row(i).transpose();
+    const double hq = job.h_query.size() == 1 ? job.h_query(0) : (job.h_query.size() ? job.h_query(i) : 0.0);
+    const double sigma = kernel.sigma(D);
+    const bool symmetric = job.mode == SmoothingMode::symmetric;
+    double search_radius = 0, query_inverse_h = 0, query_norm = 0, cut2 = 0;
+    if constexpr (Mode == SmoothingMode::query) {
+      search_radius = R * hq;
+      query_inverse_h = 1.0 / hq;
+      query_norm = sigma * detail::inverse_power<D>(hq);
+      cut2 = search_radius * search_radius * (1 + 1e-12);
+    } else if (!symmetric) {
+      search_radius = R * h_max_;
+    } else {
+      search_radius = R * 0.5 * (hq + h_max_);
+    }
+    constexpr bool per_particle = Mode != SmoothingMode::query;
+
+    // The candidates: those of the query's cell (shared with the other queries of the cell), or
+    // for a point outside the grid its own.
+    std::array<Index, D> cell{};
+    Point lo, hi;
+    const bool in_grid = search_.query_cell(y, cell, lo, hi);
+    if (!(in_grid && cand.reusable && cand.cell == cell && cand.radius == search_radius)) {
+      if (in_grid) {
+        gather(job, lo, hi, search_radius, per_particle, cand);
+      } else {
+        gather(job, y, y, search_radius, per_particle, cand);
+      }
+      cand.reusable = in_grid;
+      cand.cell = cell;
+      cand.radius = search_radius;
+    }
+    const Index n = cand.size, capacity = Index(cand.weight.size());
+    const double* X[D];
+    for (int a = 0; a < D; ++a) X[a] = cand.x[a].data();
+    const double* weight = cand.weight.data();
+    const double* weighted = cand.weighted.data();
+
+    if constexpr (Mo == Moments::values) {
+      // The hot path: no branches, so that the compiler can vectorise it; f(q) = 0 beyond the
+      // support does the selection.
+      double* w = cand.scratch.data();
+      double count = 0;  // a double so that the loop vectorises; exact below 2^53
+      double s0 = 0, a0 = 0;
+      if constexpr (Mode == SmoothingMode::query) {
+        // Three passes: squared distances (vectorised), the indices inside the support
+        // (branch-free compaction), then the kernel and the sums on those only (vectorised).
+        // One norm for the whole query: applied once, after the sums.
+        double* r2s = cand.scratch.data();
+        Index* inside = cand.selected.data();
+        SPHCORE_SIMD
+        for (Index t = 0; t < n; ++t) {
+          double r2 = 0;
+          for (int a = 0; a < D; ++a) r2 += (y[a] - X[a][t]) * (y[a] - X[a][t]);
+          r2s[t] = r2;
+        }
+        Index k = 0;
+        for (Index t = 0; t < n; ++t) {
+          inside[k] = t;
+          k += r2s[t] <= cut2 ? 1 : 0;
+        }
+        w = cand.kernel_values.data();
+        SPHCORE_SIMD_REDUCTION(+ : count, s0, a0)
+        for (Index u = 0; u < k; ++u) {
+          const Index t = inside[u];
+          const double q = std::sqrt(r2s[t]) * query_inverse_h;
+          const double f = kernel.template f<D>(q);
+          count += q <= R ? 1.0 : 0.0;
+          s0 += weight[t] * f;
+          a0 += weighted[t] * f;
+          w[u] = f;
+        }
+        s0 *= query_norm;
+        a0 *= query_norm;
+        acc.count = static_cast<std::int64_t>(count);
+        acc.s0 = s0;
+        acc.a0[0] = a0;
+        for (Index f = 1; f < nf; ++f) {
+          const double* A = weighted + f * capacity;
+          double sum = 0;
+          SPHCORE_SIMD_REDUCTION(+ : sum)
+          for (Index u = 0; u < k; ++u) sum += A[inside[u]] * w[u];
+          acc.a0[f] = sum * query_norm;
+        }
+        return;
+      } else {
+        const double* inverse_h = cand.inverse_h.data();
+        const double* norm = cand.norm.data();
+        const double* hs = cand.h.data();
+        if (!symmetric) {
+          // The three passes of the constant-h loop, with each particle's own reach.
+          double* r2s = cand.scratch.data();
+          Index* inside = cand.selected.data();
+          const double* reach2 = cand.reach2.data();
+          SPHCORE_SIMD
+          for (Index t = 0; t < n; ++t) {
+            double r2 = 0;
+            for (int a = 0; a < D; ++a) r2 += (y[a] - X[a][t]) * (y[a] - X[a][t]);
+            r2s[t] = r2;
+          }
+          Index k = 0;
+          for (Index t = 0; t < n; ++t) {
+            inside[k] = t;
+            k += r2s[t] <= reach2[t] ? 1 : 0;
+          }
+          w = cand.kernel_values.data();
+          SPHCORE_SIMD_REDUCTION(+ : count, s0, a0)
+          for (Index u = 0; u < k; ++u) {
+            const Index t = inside[u];
+            const double q = std::sqrt(r2s[t]) * inverse_h[t];
+            const double f = norm[t] * kernel.template f<D>(q);
+            count += q <= R ? 1.0 : 0.0;
+            s0 += weight[t] * f;
+            a0 += weighted[t] * f;
+            w[u] = f;
+          }
+          acc.count = static_cast<std::int64_t>(count);
+          acc.s0 = s0;
+          acc.a0[0] = a0;
+          for (Index f = 1; f < nf; ++f) {
+            const double* A = weighted + f * capacity;
+            double sum = 0;
+            SPHCORE_SIMD_REDUCTION(+ : sum)
+            for (Index u = 0; u < k; ++u) sum += A[inside[u]] * w[u];
+            acc.a0[f] = sum;
+          }
+          return;
+        } else {
+          SPHCORE_SIMD_REDUCTION(+ : count, s0, a0)
+          for (Index t = 0; t < n; ++t) {
+            double r2 = 0;
+            for (int a = 0; a < D; ++a) r2 += (y[a] - X[a][t]) * (y[a] - X[a][t]);
+            const double hij = 0.5 * (hq + hs[t]);
+            const double q = std::sqrt(r2) / hij;
+            const double f = sigma * detail::inverse_power<D>(hij) * kernel.template f<D>(q);
+            count += q <= R ? 1.0 : 0.0;
+            s0 += weight[t] * f;
+            a0 += weighted[t] * f;
+            w[t] = f;
+          }
+        }
+      }
+      acc.count = static_cast<std::int64_t>(count);
+      acc.s0 = s0;
+      acc.a0[0] = a0;
+      const double scale = Mode == SmoothingMode::query ? query_norm : 1.0;
+      for (Index f = 1; f < nf; ++f) {
+        const double* A = weighted + f * capacity;
+        double sum = 0;
+        SPHCORE_SIMD_REDUCTION(+ : sum)
+        for (Index t = 0; t < n; ++t) sum += A[t] * w[t];
+        acc.a0[f] = sum * scale;
+      }
+      return;
+    }
+
+    for (Index t = 0; t < n; ++t) {
+      Point dx;
+      double r2 = 0;
+      for (int a = 0; a < D; ++a) {
+        dx[a] = y[a] - X[a][t];
+        r2 += dx[a] * dx[a];
+      }
+      double inverse_h, norm;
+      if constexpr (Mode == SmoothingMode::query) {
+        if (r2 > cut2) continue;
+        inverse_h = query_inverse_h;
+        norm = query_norm;
+      } else if (!symmetric) {
+        if (r2 > cand.reach2[t]) continue;
+        inverse_h = cand.inverse_h[t];
+        norm = cand.norm[t];
+      } else {
+        const double hij = 0.5 * (hq + cand.h[t]);
+        const double reach = R * hij;
+        if (r2 > reach * reach * (1 + 1e-12)) continue;
+        inverse_h = 1.0 / hij;
+        norm = sigma * detail::inverse_power<D>(hij);
+      }
+      const double r = std::sqrt(r2);
+      const double q = r * inverse_h;
+      if (q > R) continue;
+      ++acc.count;
+      const double w = norm * kernel.template f<D>(q);
+      const double vw = weight[t] * w;
+      acc.s0 += vw;
+      // grad_y W = dW/dr (y - x_j) / r, zero at r = 0.
+      const double slope = r > 0 ? norm * inverse_h * kernel.template df<D>(q) / r : 0.0;
+      const Point g = slope * dx;
+      acc.s1 += weight[t] * g;
+      const Point d = -dx;  // x_j - y
+      acc.m1 += vw * d;
+      acc.m2.noalias() += vw * (d * d.transpose());
+      acc.g2.noalias() += weight[t] * (g * d.transpose());
+      for (Index f = 0; f < nf; ++f) {
+        const double A = weighted[f * capacity + t];
+        acc.a0[f] += A * w;
+        for (int a = 0; a < D; ++a) {
+          acc.ag[f * D + a] += A * g[a];
+          acc.a1[f * D + a] += A * w * d[a];
+        }
+      }
+    }
+  }
+
+  // Writes the outputs of query i from its moments.
+  template <detail::Moments Mo>
+  void finish(const Job& job, Index i, const detail::Accumulator<D>& acc) const {
+    using detail::Moments;
+    const InterpolationRequest& req = job.request;
+    const InterpolationOutput& out = job.out;
+    const Index nf = job.nf;
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    if (out.neighbours) out.neighbours[i] = acc.count;
+    if (out.kernel_sum) out.kernel_sum[i] = acc.s0;
+    double* values = out.values ? out.values + i * nf : nullptr;
+    double* grads = out.gradients ? out.gradients + i * nf * D : nullptr;
+    const bool empty = !(acc.s0 != 0);
+
+    if (Mo == Moments::full && req.correction != Correction::none) {
+      double condition = nan;
+      bool use_shepard = empty;
+      if (req.correction == Correction::linear) {
+        double scale = 1;
+        const Eigen::Matrix<double, D + 1, D + 1> M = scaled_moment_matrix<D>(acc.s0, acc.m1, acc.m2, scale);
+        condition = symmetric_condition<D + 1>(M);
+        use_shepard = use_shepard || !(condition <= req.max_condition);
+        if (!use_shepard) {
+          const Eigen::LDLT<Eigen::Matrix<double, D + 1, D + 1>> solver(M);
+          for (Index f = 0; f < nf; ++f) {
+            Vector<double, D + 1> rhs;
+            rhs(0) = acc.a0[f];
+            for (int a = 0; a < D; ++a) rhs(1 + a) = acc.a1[f * D + a] / scale;
+            const Vector<double, D + 1> z = solver.solve(rhs);
+            if (values) values[f] = z(0);
+            if (grads)
+              for (int a = 0; a < D; ++a) grads[f * D + a] = z(1 + a) / scale;
+          }
+        }
+      } else {  // Bonet-Lok
+        Eigen::Matrix<double, D, D> G = (acc.s0 * acc.g2 - acc.s1 * acc.m1.transpose()) / (acc.s0 * acc.s0);
+        condition = empty ? std::numeric_limits<double>::infinity() : bonet_lok_condition<D>(G);
+        use_shepard = use_shepard || !(condition <= req.max_condition);
+        if (!use_shepard) {
+          const Eigen::PartialPivLU<Eigen::Matrix<double, D, D>> solver(G);
+          for (Index f = 0; f < nf; ++f) {
+            Vector<double, D> gt;
+            for (int a = 0; a < D; ++a)
+              gt(a) = (acc.s0 * acc.ag[f * D + a] - acc.a0[f] * acc.s1(a)) / (acc.s0 * acc.s0);
+            const Vector<double, D> g = solver.solve(gt);
+            if (values) values[f] = acc.a0[f] / acc.s0;
+            if (grads)
+              for (int a = 0; a < D; ++a) grads[f * D + a] = g(a);
+          }
+        }
+      }
+      if (out.condition) out.condition[i] = empty ? std::numeric_limits<double>::infinity() : condition;
+      if (use_shepard) write_shepard(acc, nf, empty, values, grads);
+      return;
+    } else {
+      if (out.condition) out.condition[i] = nan;
+      if (req.normalize) {
+        write_shepard(acc, nf, empty, values, grads);
+        return;
+      }
+      if (values)
+        for (Index f = 0; f < nf; ++f) values[f] = acc.a0[f];
+      if (grads)
+        for (Index f = 0; f < nf * D; ++f) grads[f] = acc.ag[f];
+    }
+  }
+
+  static void write_shepard(const detail::Accumulator<D>& acc, Index nf, bool empty, double* values, double* grads) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (Index f = 0; f < nf; ++f) {
+      if (values) values[f] = empty ? nan : acc.a0[f] / acc.s0;
+      if (grads)
+        for (int a = 0; a < D; ++a)
+          grads[f * D + a] =
+              empty ? nan : (acc.s0 * acc.ag[f * D + a] - acc.a0[f] * acc.s1(a)) / (acc.s0 * acc.s0);
+    }
+  }
+
+  PeriodicBox<D> box_{};
+  Search search_;
+  bool constant_h_ = true;
+  double h_constant_ = 1.0, h_max_ = 1.0;
+  std::vector<double> sorted_h_;
+};
+
+}  // namespace sphcore

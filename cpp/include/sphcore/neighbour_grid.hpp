@@ -1,0 +1,257 @@
+// Neighbour search on a uniform cell grid.
+//
+// Particles are binned into cubic-ish cells by a counting sort and stored in cell order (x the
+// fastest axis), so that the particles of a run of cells along x are one contiguous range. A
+// query walks the cells that can hold a particle within its search radius, skipping every cell
+// row whose nearest face is already too far, and hands each contiguous range of candidates to a
+// visitor together with the image of the query point to use for them (minimum image on periodic
+// axes). Neighbour lists are never stored: memory is O(N + number of cells), and the number of
+// cells is capped at a small multiple of N.
+//
+// The search interface, used by interpolate.hpp, is what a tree could provide as well:
+//   std::size_t size() const;                      // number of particles
+//   const std::vector<Index>& order() const;       // sorted slot -> original particle index
+//   const double* coordinate(int axis) const;      // sorted coordinates, one array per axis
+//   Index sort_key(const Vector<double, D>& y) const;    // key ordering queries spatially
+//   Index key_count() const;                              // keys lie in [0, key_count())
+//   bool query_cell(const Vector<double, D>& y, std::array<Index, D>& cell,
+//                   Vector<double, D>& lo, Vector<double, D>& hi) const;
+//       // the cell holding y and its box; false when y has no cell (a tree may always say so)
+//   template <class Visitor>                       // visitor(begin, end, shift)
+//   void for_each_candidate_range(const Vector<double, D>& lo, const Vector<double, D>& hi,
+//                                 double radius, Visitor&&) const;
+// Every particle with an image x_j + shift within `radius` of the box [lo, hi] (a point when
+// lo == hi) is in a visited range together with that shift (whole periods, zero on open axes);
+// ranges may also hold particles farther away, which the caller rejects by distance.
+//
+// Thread safety: a built grid is immutable; all const members may be called concurrently.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "sphcore/types.hpp"
+
+namespace sphcore {
+
+using Index = std::int64_t;
+
+/// Periodicity per axis: length[a] > 0 makes axis a periodic with period length[a] (coordinates
+/// in [0, length[a])); length[a] == 0 leaves it open.
+template <int D>
+struct PeriodicBox {
+  std::array<double, D> length{};
+  bool periodic(int axis) const { return length[axis] > 0; }
+  bool any_periodic() const {
+    for (int a = 0; a < D; ++a)
+      if (periodic(a)) return true;
+    return false;
+  }
+};
+
+template <int D>
+class CellGrid {
+ public:
+  using Point = Vector<double, D>;
+
+  CellGrid() = default;
+
+  /// Bins `positions` (#N by D) into cells of edge >= `cell_size` (> 0). On a periodic axis the
+  /// edge is length / floor(length / cell_size), and coordinates must lie in [0, length). The
+  /// total number of cells is capped at `max_cells` (>= 1) by enlarging the cells uniformly.
+  CellGrid(PointsRef<double, D> positions, double cell_size, const PeriodicBox<D>& box, Index max_cells)
+      : box_(box) {
+    if (!(cell_size > 0) || !std::isfinite(cell_size))
+      throw std::invalid_argument("cell_size must be finite and > 0, got " + std::to_string(cell_size));
+    const Index n = positions.rows();
+    // Extent of each axis: the periodic length, or the particles' bounding box.
+    std::array<double, D> lo{}, extent{};
+    for (int a = 0; a < D; ++a) {
+      if (box.periodic(a)) {
+        lo[a] = 0.0;
+        extent[a] = box.length[a];
+      } else if (n > 0) {
+        lo[a] = positions.col(a).minCoeff();
+        extent[a] = positions.col(a).maxCoeff() - lo[a];
+      }
+    }
+    max_cells = std::max<Index>(max_cells, 1);
+    double edge = cell_size;
+    for (int attempt = 0;; ++attempt) {
+      double total = 1.0;
+      for (int a = 0; a < D; ++a) total *= double(cells_along(box.periodic(a), extent[a], edge));
+      if (total <= double(max_cells) || attempt > 200) break;
+      edge *= std::max(1.05, std::pow(total / double(max_cells), 1.0 / D));
+    }
+    Index stride = 1;
+    for (int a = 0; a < D; ++a) {
+      origin_[a] = lo[a];
+      cells_[a] = cells_along(box.periodic(a), extent[a], edge);
+      edge_[a] = box.periodic(a) ? box.length[a] / double(cells_[a]) : edge;
+      inverse_edge_[a] = 1.0 / edge_[a];
+      stride_[a] = stride;
+      stride *= cells_[a];
+    }
+    cell_count_ = stride;
+
+    // Counting sort of the particles by cell.
+    std::vector<Index> cell_of(static_cast<std::size_t>(n));
+    cell_start_.assign(static_cast<std::size_t>(cell_count_ + 1), 0);
+    for (Index i = 0; i < n; ++i) {
+      Index key = 0;
+      for (int a = 0; a < D; ++a) key += clamp_cell(a, cell_coordinate(a, positions(i, a))) * stride_[a];
+      cell_of[static_cast<std::size_t>(i)] = key;
+      ++cell_start_[static_cast<std::size_t>(key + 1)];
+    }
+    for (Index c = 0; c < cell_count_; ++c) cell_start_[c + 1] += cell_start_[c];
+    std::vector<Index> fill(cell_start_.begin(), cell_start_.end() - 1);
+    order_.resize(static_cast<std::size_t>(n));
+    for (Index i = 0; i < n; ++i) order_[static_cast<std::size_t>(fill[cell_of[i]]++)] = i;
+    for (int a = 0; a < D; ++a) {
+      coordinates_[a].resize(static_cast<std::size_t>(n));
+      for (Index s = 0; s < n; ++s) coordinates_[a][s] = positions(order_[s], a);
+    }
+  }
+
+  std::size_t size() const { return order_.size(); }
+  const std::vector<Index>& order() const { return order_; }
+  const double* coordinate(int axis) const { return coordinates_[axis].data(); }
+  const PeriodicBox<D>& box() const { return box_; }
+  Index cell_count() const { return cell_count_; }
+  double cell_edge(int axis) const { return edge_[axis]; }
+
+  /// The (clamped) cell of y as a linear index: queries sorted by it are in spatial order.
+  Index sort_key(const Point& y) const {
+    Index key = 0;
+    for (int a = 0; a < D; ++a) {
+      Index c = cell_coordinate(a, y[a]);
+      if (box_.periodic(a)) c = wrap(a, c);
+      key += clamp_cell(a, c) * stride_[a];
+    }
+    return key;
+  }
+  Index key_count() const { return cell_count_; }
+
+  /// The cell holding y (unwrapped on periodic axes, so it names the image too) and its box.
+  /// False when y lies outside the grid on an open axis.
+  bool query_cell(const Point& y, std::array<Index, D>& cell, Point& lo, Point& hi) const {
+    for (int a = 0; a < D; ++a) {
+      const Index c = cell_coordinate(a, y[a]);
+      if (!box_.periodic(a) && (c < 0 || c >= cells_[a])) return false;
+      cell[a] = c;
+      lo[a] = origin_[a] + double(c) * edge_[a];
+      hi[a] = lo[a] + edge_[a];
+    }
+    return true;
+  }
+
+  /// Calls visitor(begin, end, shift) for contiguous ranges [begin, end) of sorted particles that
+  /// hold every particle whose image x_j + shift lies within `radius` of the box [lo, hi]; the
+  /// shift is a whole number of periods on periodic axes, so y - (x_j + shift) is the
+  /// minimum-image separation for y in the box (when the box is shorter than twice the radius).
+  template <class Visitor>
+  void for_each_candidate_range(const Point& lo, const Point& hi, double radius, Visitor&& visitor) const {
+    if (order_.empty()) return;
+    // A relative margin so that a particle at exactly `radius` is never lost to rounding in the
+    // cell arithmetic; the caller's distance test is exact.
+    const double reach = radius * (1.0 + 1e-12) + 1e-300;
+    std::array<Index, D> first{}, last{};
+    for (int a = 0; a < D; ++a) {
+      first[a] = cell_coordinate(a, lo[a] - reach);
+      last[a] = cell_coordinate(a, hi[a] + reach);
+      if (!box_.periodic(a)) {
+        first[a] = std::max<Index>(first[a], 0);
+        last[a] = std::min<Index>(last[a], cells_[a] - 1);
+        if (first[a] > last[a]) return;
+      }
+    }
+    Point shift = Point::Zero();
+    walk<D - 1>(lo, hi, reach * reach, first, last, Index(0), 0.0, shift, visitor);
+  }
+
+ private:
+  static Index cells_along(bool periodic, double extent, double edge) {
+    const double count = periodic ? std::floor(extent / edge) : std::floor(extent / edge) + 1.0;
+    if (!(count >= 1.0)) return 1;
+    return count > 1e15 ? Index(1e15) : static_cast<Index>(count);
+  }
+
+  Index cell_coordinate(int axis, double x) const {
+    const double c = std::floor((x - origin_[axis]) * inverse_edge_[axis]);
+    // Far outside the grid only the side matters; keep the value representable.
+    const double bound = 4.0e15;
+    return static_cast<Index>(std::max(-bound, std::min(bound, c)));
+  }
+  Index clamp_cell(int axis, Index c) const { return std::max<Index>(0, std::min<Index>(c, cells_[axis] - 1)); }
+  Index wrap(int axis, Index c) const {
+    const Index n = cells_[axis];
+    const Index r = c % n;
+    return r < 0 ? r + n : r;
+  }
+  Index period_of(int axis, Index c) const {  // floor(c / n)
+    const Index n = cells_[axis];
+    return c >= 0 ? c / n : -((-c + n - 1) / n);
+  }
+
+  // Squared distance from the interval [lo, hi] to the slab of (unwrapped) cell c along an axis.
+  double slab_distance2(int axis, double lo, double hi, Index c) const {
+    const double cell_lo = origin_[axis] + double(c) * edge_[axis];
+    const double cell_hi = cell_lo + edge_[axis];
+    const double d = hi < cell_lo ? cell_lo - hi : (lo > cell_hi ? lo - cell_hi : 0.0);
+    return d * d;
+  }
+
+  // Recurses from the slowest axis down to x; `base` is the linear index of the cell row so far
+  // and `used` the squared distance already spent on the slower axes.
+  template <int Axis, class Visitor>
+  void walk(const Point& lo, const Point& hi, double reach2, const std::array<Index, D>& first,
+            const std::array<Index, D>& last, Index base, double used, Point& shift, Visitor& visitor) const {
+    if constexpr (Axis == 0) {
+      // The x run of cells still within reach, then its contiguous pieces (one per period).
+      const double remaining = std::sqrt(std::max(0.0, reach2 - used));
+      Index from = std::max(first[0], cell_coordinate(0, lo[0] - remaining));
+      Index to = std::min(last[0], cell_coordinate(0, hi[0] + remaining));
+      while (from <= to) {
+        const Index period = box_.periodic(0) ? period_of(0, from) : 0;
+        const Index piece_end = box_.periodic(0) ? std::min(to, (period + 1) * cells_[0] - 1) : to;
+        const Index c0 = from - period * cells_[0], c1 = piece_end - period * cells_[0];
+        const Index begin = cell_start_[static_cast<std::size_t>(base + c0)];
+        const Index end = cell_start_[static_cast<std::size_t>(base + c1 + 1)];
+        if (begin < end) {
+          shift[0] = double(period) * box_.length[0];
+          visitor(begin, end, static_cast<const Point&>(shift));
+        }
+        from = piece_end + 1;
+      }
+    } else {
+      for (Index c = first[Axis]; c <= last[Axis]; ++c) {
+        const double spent = used + slab_distance2(Axis, lo[Axis], hi[Axis], c);
+        if (spent > reach2) continue;
+        Index cell = c;
+        shift[Axis] = 0.0;
+        if (box_.periodic(Axis)) {
+          const Index period = period_of(Axis, c);
+          cell = c - period * cells_[Axis];
+          shift[Axis] = double(period) * box_.length[Axis];
+        }
+        walk<Axis - 1>(lo, hi, reach2, first, last, base + cell * stride_[Axis], spent, shift, visitor);
+      }
+    }
+  }
+
+  PeriodicBox<D> box_{};
+  std::array<double, D> origin_{}, edge_{}, inverse_edge_{};
+  std::array<Index, D> cells_{}, stride_{};
+  Index cell_count_ = 0;
+  std::vector<Index> cell_start_;  // cell c holds sorted slots [cell_start_[c], cell_start_[c + 1])
+  std::vector<Index> order_;
+  std::array<std::vector<double>, D> coordinates_;
+};
+
+}  // namespace sphcore

@@ -1,0 +1,233 @@
+// Binds sphcore::NeighbourSum (1, 2 and 3 D) as _core.NeighbourSum: particles binned once, then
+// summation interpolation, gradients, corrections and diagnostics at query points.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <variant>
+
+#include "numpy_utils.hpp"
+#include "sphcore/interpolate.hpp"
+#include "sphcore/kernel_registry.hpp"
+
+namespace py = pybind11;
+using sphcore::Index;
+using sphcore_python::DoubleArray;
+using sphcore_python::PyKernel;
+
+namespace {
+
+template <int D>
+using PointsMap = Eigen::Map<const sphcore::PointsMatrix<double, D>>;
+using FieldsMap = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
+using ColumnMap = Eigen::Map<const Eigen::VectorXd>;
+
+sphcore::SmoothingMode smoothing_mode(const std::string& name) {
+  if (name == "gather") return sphcore::SmoothingMode::query;
+  if (name == "scatter") return sphcore::SmoothingMode::particle;
+  if (name == "symmetric") return sphcore::SmoothingMode::symmetric;
+  throw std::invalid_argument("h_mode must be 'scatter', 'gather' or 'symmetric', got '" + name + "'");
+}
+
+sphcore::Correction correction_kind(const std::string& name) {
+  if (name == "none") return sphcore::Correction::none;
+  if (name == "bonet_lok") return sphcore::Correction::bonet_lok;
+  if (name == "linear") return sphcore::Correction::linear;
+  throw std::invalid_argument("correction must be 'none', 'bonet_lok' or 'linear', got '" + name + "'");
+}
+
+void require_rows(const char* what, const py::array& a, py::ssize_t ndim, py::ssize_t rows) {
+  if (a.ndim() != ndim || (rows >= 0 && a.shape(0) != rows))
+    throw std::invalid_argument(std::string(what) + " has the wrong shape");
+}
+
+class PyNeighbourSum {
+ public:
+  PyNeighbourSum(const DoubleArray& positions, const DoubleArray& h, const PyKernel& kernel, const DoubleArray& box,
+                 double cells_per_support)
+      : kernel_(kernel.kernel) {
+    if (positions.ndim() != 2 || positions.shape(1) < 1 || positions.shape(1) > 3)
+      throw std::invalid_argument("positions must have shape (N, D) with D in 1..3");
+    dim_ = static_cast<int>(positions.shape(1));
+    n_ = positions.shape(0);
+    if (h.ndim() != 1 || (h.shape(0) != 1 && h.shape(0) != n_))
+      throw std::invalid_argument("h must have shape (1,) or (N,)");
+    if (box.ndim() != 1 || box.shape(0) != dim_) throw std::invalid_argument("box must have shape (D,)");
+    const double radius = sphcore::kernel_radius(kernel_);
+    const double* p = positions.data();
+    const ColumnMap hh(h.data(), h.shape(0));
+    const double* b = box.data();
+    // Safe: only the buffers of the arrays above (kept alive by this frame) are read.
+    py::gil_scoped_release release;
+    sphcore::KernelBase<sphcore::M4<double>, double>::dispatch(dim_, [&](auto d) {
+      constexpr int D = decltype(d)::value;
+      sphcore::PeriodicBox<D> periodic;
+      for (int a = 0; a < D; ++a) periodic.length[a] = b[a];
+      engine_.template emplace<sphcore::NeighbourSum<D>>(PointsMap<D>(p, n_, D), hh, radius, periodic,
+                                                         cells_per_support);
+      return 0;
+    });
+  }
+
+  int dim() const { return dim_; }
+  py::ssize_t size() const { return n_; }
+
+  py::tuple evaluate(const DoubleArray& fields, const DoubleArray& volumes, const DoubleArray& at,
+                     const DoubleArray& h_query, const std::string& h_mode, const std::string& correction,
+                     bool normalize, bool want_values, bool want_gradients, bool diagnostics, double max_condition,
+                     int threads, Index chunk_size) const {
+    require_rows("fields", fields, 2, n_);
+    require_rows("volumes", volumes, 1, n_);
+    if (at.ndim() != 2 || at.shape(1) != dim_) throw std::invalid_argument("at must have shape (M, D)");
+    if (h_query.ndim() != 1) throw std::invalid_argument("h_query must be one-dimensional");
+    sphcore::InterpolationRequest request;
+    request.values = want_values;
+    request.gradients = want_gradients;
+    request.normalize = normalize;
+    request.correction = correction_kind(correction);
+    request.smoothing = smoothing_mode(h_mode);
+    request.max_condition = max_condition;
+    request.threads = threads;
+    request.chunk_size = chunk_size;
+    if (normalize && request.correction != sphcore::Correction::none)
+      throw std::invalid_argument("normalize cannot be combined with a correction");
+
+    const py::ssize_t m = at.shape(0), nf = fields.shape(1);
+    std::optional<DoubleArray> values, gradients, kernel_sum, condition;
+    std::optional<py::array_t<std::int64_t>> neighbours;
+    sphcore::InterpolationOutput out;
+    if (want_values) {
+      values.emplace(std::vector<py::ssize_t>{m, nf});
+      out.values = values->mutable_data();
+    }
+    if (want_gradients) {
+      gradients.emplace(std::vector<py::ssize_t>{m, nf, static_cast<py::ssize_t>(dim_)});
+      out.gradients = gradients->mutable_data();
+    }
+    if (diagnostics) {
+      neighbours.emplace(std::vector<py::ssize_t>{m});
+      kernel_sum.emplace(std::vector<py::ssize_t>{m});
+      condition.emplace(std::vector<py::ssize_t>{m});
+      out.neighbours = neighbours->mutable_data();
+      out.kernel_sum = kernel_sum->mutable_data();
+      out.condition = condition->mutable_data();
+    }
+    const FieldsMap field_map(fields.data(), n_, nf);
+    const ColumnMap volume_map(volumes.data(), n_);
+    const ColumnMap hq_map(h_query.data(), h_query.shape(0));
+    const double* points = at.data();
+    bool completed = true;
+    {
+      // Safe: the engine reads and writes only buffers owned by arrays held in this frame; the
+      // stop check re-acquires the GIL before touching the interpreter.
+      py::gil_scoped_release release;
+      auto should_stop = []() {
+        py::gil_scoped_acquire acquire;
+        return PyErr_CheckSignals() != 0;
+      };
+      std::visit(
+          [&](const auto& engine) {
+            using Engine = std::decay_t<decltype(engine)>;
+            if constexpr (!std::is_same_v<Engine, std::monostate>) {
+              constexpr int D = Engine::Point::RowsAtCompileTime;
+              const PointsMap<D> at_map(points, m, D);
+              std::visit(
+                  [&](const auto& k) {
+                    completed = engine.evaluate(k, field_map, volume_map, at_map, hq_map, request, out, should_stop);
+                  },
+                  kernel_);
+            }
+          },
+          engine_);
+    }
+    if (!completed) throw py::error_already_set();  // the KeyboardInterrupt set by PyErr_CheckSignals
+    auto maybe = [](auto& a) -> py::object { return a ? py::object(*a) : py::object(py::none()); };
+    return py::make_tuple(maybe(values), maybe(gradients), maybe(neighbours), maybe(kernel_sum), maybe(condition));
+  }
+
+  DoubleArray scatter_to_grid(const DoubleArray& fields, const DoubleArray& volumes, const DoubleArray& lo,
+                              const DoubleArray& spacing, const py::array_t<std::int64_t, py::array::c_style |
+                                                                                  py::array::forcecast>& shape,
+                              bool normalize, int threads) const {
+    require_rows("fields", fields, 2, n_);
+    require_rows("volumes", volumes, 1, n_);
+    if (lo.size() != dim_ || spacing.size() != dim_ || shape.size() != dim_)
+      throw std::invalid_argument("lo, spacing and shape must have one entry per dimension");
+    py::ssize_t m = 1;
+    for (py::ssize_t a = 0; a < dim_; ++a) {
+      if (shape.data()[a] < 1) throw std::invalid_argument("shape entries must be >= 1");
+      m *= shape.data()[a];
+    }
+    const py::ssize_t nf = fields.shape(1);
+    DoubleArray values(std::vector<py::ssize_t>{m, nf});
+    double* out = values.mutable_data();
+    const FieldsMap field_map(fields.data(), n_, nf);
+    const ColumnMap volume_map(volumes.data(), n_);
+    const double* l = lo.data();
+    const double* sp = spacing.data();
+    const std::int64_t* sh = shape.data();
+    bool completed = true;
+    {
+      // Safe: only buffers of arrays held by this frame are touched; the stop check re-acquires
+      // the GIL before calling into the interpreter.
+      py::gil_scoped_release release;
+      auto should_stop = []() {
+        py::gil_scoped_acquire acquire;
+        return PyErr_CheckSignals() != 0;
+      };
+      std::visit(
+          [&](const auto& engine) {
+            using Engine = std::decay_t<decltype(engine)>;
+            if constexpr (!std::is_same_v<Engine, std::monostate>) {
+              constexpr int D = Engine::Point::RowsAtCompileTime;
+              std::array<double, D> lo_a{}, spacing_a{};
+              std::array<Index, D> shape_a{};
+              for (int a = 0; a < D; ++a) {
+                lo_a[a] = l[a];
+                spacing_a[a] = sp[a];
+                shape_a[a] = sh[a];
+              }
+              std::visit(
+                  [&](const auto& k) {
+                    completed = engine.scatter_to_grid(k, field_map, volume_map, lo_a, spacing_a, shape_a, normalize,
+                                                       threads, out, should_stop);
+                  },
+                  kernel_);
+            }
+          },
+          engine_);
+    }
+    if (!completed) throw py::error_already_set();
+    return values;
+  }
+
+ private:
+  sphcore::AnyKernel kernel_;
+  int dim_ = 0;
+  py::ssize_t n_ = 0;
+  std::variant<std::monostate, sphcore::NeighbourSum<1>, sphcore::NeighbourSum<2>, sphcore::NeighbourSum<3>> engine_;
+};
+
+}  // namespace
+
+void register_interpolate(py::module_& m) {
+  py::class_<PyNeighbourSum>(m, "NeighbourSum",
+                             "Particles binned once for SPH summation interpolation (private; use "
+                             "sphcore.Interpolator).")
+      .def(py::init<const DoubleArray&, const DoubleArray&, const PyKernel&, const DoubleArray&, double>(),
+           py::arg("positions"), py::arg("h"), py::arg("kernel"), py::arg("box"), py::arg("cells_per_support") = 2.0)
+      .def_property_readonly("dim", &PyNeighbourSum::dim)
+      .def_property_readonly("size", &PyNeighbourSum::size)
+      .def("evaluate", &PyNeighbourSum::evaluate, py::arg("fields"), py::arg("volumes"), py::arg("at"),
+           py::arg("h_query"), py::arg("h_mode"), py::arg("correction"), py::arg("normalize"), py::arg("values"),
+           py::arg("gradients"), py::arg("diagnostics"), py::arg("max_condition"), py::arg("threads"),
+           py::arg("chunk_size") = Index(8192),
+           "Returns (values | None, gradients | None, neighbours | None, kernel_sum | None, condition | None).")
+      .def("scatter_to_grid", &PyNeighbourSum::scatter_to_grid, py::arg("fields"), py::arg("volumes"), py::arg("lo"),
+           py::arg("spacing"), py::arg("shape"), py::arg("normalize"), py::arg("threads"),
+           "Scatter-mode interpolation onto the cell centres lo + (i + 1/2) spacing; returns (prod(shape), F).");
+  m.def("max_threads", &sphcore::max_threads, "Threads OpenMP uses by default (1 without OpenMP).");
+}

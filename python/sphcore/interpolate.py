@@ -1,0 +1,596 @@
+"""SPH summation interpolation of particle fields at arbitrary points.
+
+For particles ``x_j`` with volumes ``V_j`` (given, or ``m_j / rho_j``) and a field ``A_j``::
+
+    A(y)      = sum_j V_j A_j W(y - x_j, h)                       (interpolate)
+    grad A(y) = sum_j V_j A_j grad_y W(y - x_j, h)                (gradient)
+    rho(y)    = sum_j m_j W(y - x_j, h)                           (density)
+
+Options:
+
+* ``normalize=True``: Shepard normalisation, divided by ``sum_j V_j W`` (for gradients, the gradient
+  of the Shepard interpolant). Where no particle contributes the result is NaN.
+* ``correction="linear"``: first-order reproducing-kernel (MLS) interpolation; value and gradient
+  reproduce every linear field exactly on any particle arrangement. ``correction="bonet_lok"``
+  (gradients): the Bonet & Lok (1999) mixed correction, the gradient of the Shepard kernel times the
+  inverse gradient-correction matrix; exact gradients of linear fields at any point. Where the
+  correction matrix is singular or its condition number exceeds ``max_condition``, the Shepard
+  value and gradient are returned instead (the condition number is in the diagnostics).
+* smoothing lengths: one ``h`` for all, or one per particle with ``h_mode`` ``"scatter"`` (each
+  particle's own ``h_j``, the default, as SPLASH and sarracen render), ``"gather"`` (the query
+  point's ``h_query``) or ``"symmetric"`` (``(h_query + h_j) / 2``).
+* ``box``: periodic boxes, one length per axis (``None`` for an open axis), minimum image.
+  Particles must lie in ``[0, L)`` on periodic axes; a length shorter than twice the support
+  radius is an error. Query points may lie anywhere.
+* ``diagnostics=True`` also returns a :class:`Diagnostics` (neighbour count, kernel sum and the
+  correction matrix's condition number, NaN without a correction).
+* ``workers``: threads, as in scipy (``1`` default, ``-1`` every core). Results are bit-identical
+  for any number of workers. Long calls can be interrupted with Ctrl-C.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple, Optional, Sequence, Union
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from ._validation import (
+    FloatArray,
+    as_float_array,
+    require_box,
+    require_box_fits,
+    require_choice,
+    require_fields,
+    require_flag,
+    require_inside_box,
+    require_max_condition,
+    require_per_particle,
+    require_points,
+    require_positive,
+    require_query_points,
+    require_smoothing,
+    require_vectors,
+    require_workers,
+)
+from .kernels import Kernel, kernel as make_kernel
+
+__all__ = [
+    "Diagnostics",
+    "Interpolator",
+    "curl",
+    "density",
+    "divergence",
+    "gradient",
+    "grid_points",
+    "interpolate",
+    "to_grid",
+]
+
+H_MODES = ("scatter", "gather", "symmetric")
+BoxLike = Union[None, float, Sequence[Optional[float]]]
+KernelLike = Union[str, Kernel]
+
+
+class Diagnostics(NamedTuple):
+    """Per query point: particles within the support, ``sum_j V_j W`` and the condition number of
+    the correction matrix (NaN without a correction, inf where it is singular or empty)."""
+
+    neighbours: NDArray[np.int64]
+    kernel_sum: FloatArray
+    condition: FloatArray
+
+
+def _columns(fields: FloatArray) -> FloatArray:
+    """Fields as a C-contiguous (N, F) array."""
+    return np.ascontiguousarray(fields[:, None] if fields.ndim == 1 else fields)
+
+
+def _available_threads() -> int:
+    return int(_core.max_threads())
+
+
+class Interpolator:
+    """Particles binned once (a uniform cell grid), then any number of summations on them.
+
+    >>> interp = sphcore.Interpolator(positions, h=0.05, box=1.0)
+    >>> rho = interp.density(masses)                      # at the particles
+    >>> T = interp.interpolate(temperature, grid, masses=masses, densities=rho)
+
+    ``positions`` has shape (N, D), D = 1, 2 or 3; ``h`` is a scalar or has shape (N,). Every
+    method takes ``at`` of shape (M, D), or ``None`` for the particles themselves. Immutable;
+    methods may be called from several threads at once.
+    """
+
+    def __init__(
+        self,
+        positions: ArrayLike,
+        h: ArrayLike,
+        *,
+        kernel: KernelLike = "m4",
+        box: BoxLike = None,
+        h_mode: str = "scatter",
+        workers: int = 1,
+    ) -> None:
+        self._kernel = make_kernel(kernel)
+        points = require_points("positions", positions)
+        n, dim = points.shape
+        self._positions = points
+        self._h = require_smoothing("h", h, n)
+        self._h_mode = require_choice("h_mode", h_mode, H_MODES)
+        self._box = require_box(box, dim)
+        self._workers = require_workers(workers, _available_threads())
+        if self._h_mode == "scatter" or self._h.shape[0] == 1:
+            require_box_fits(self._box, self._kernel.radius * float(np.max(self._h, initial=0.0)), "radius * max(h)")
+        require_inside_box("positions", points, self._box)
+        self._core = _core.NeighbourSum(points, self._h, self._kernel._core, self._box)
+
+    # -- properties ---------------------------------------------------------------------------
+    @property
+    def dim(self) -> int:
+        return int(self._positions.shape[1])
+
+    @property
+    def n(self) -> int:
+        """Number of particles."""
+        return int(self._positions.shape[0])
+
+    @property
+    def kernel(self) -> Kernel:
+        return self._kernel
+
+    @property
+    def h_mode(self) -> str:
+        return str(self._h_mode)
+
+    def __repr__(self) -> str:
+        return f"sphcore.Interpolator(n={self.n}, dim={self.dim}, kernel={self._kernel!r}, h_mode={self._h_mode!r})"
+
+    # -- shared argument handling -------------------------------------------------------------
+    def _at(self, at: ArrayLike | None) -> tuple[FloatArray, bool]:
+        if at is None:
+            return self._positions, True
+        return require_query_points("at", at, self.dim), False
+
+    def _h_query(self, h_query: ArrayLike | None, m: int, at_particles: bool) -> FloatArray:
+        if h_query is not None:
+            if self._h_mode == "scatter":
+                raise ValueError("`h_query` is only used with h_mode='gather' or 'symmetric', got h_mode='scatter'")
+            hq = require_smoothing("h_query", h_query, m, "query point")
+        elif self._h.shape[0] == 1:
+            hq = self._h
+        elif at_particles:
+            hq = self._h
+        elif self._h_mode == "scatter":
+            hq = np.empty(0)
+        else:
+            raise ValueError(
+                f"`h_query` is required for h_mode={self._h_mode!r} when `h` is per particle and `at` is given"
+            )
+        if self._h_mode != "scatter" and hq.size:
+            radius = self._kernel.radius
+            if self._h_mode == "gather":
+                support = radius * float(np.max(hq))
+                what = "radius * max(h_query)"
+            else:
+                support = radius * 0.5 * (float(np.max(hq)) + float(np.max(self._h, initial=0.0)))
+                what = "radius * (max(h_query) + max(h)) / 2"
+            require_box_fits(self._box, support, what)
+        return np.ascontiguousarray(hq, dtype=np.float64)
+
+    def _volumes(self, volumes: ArrayLike | None, masses: ArrayLike | None, densities: ArrayLike | None) -> FloatArray:
+        n = self.n
+        if volumes is not None:
+            if masses is not None or densities is not None:
+                raise ValueError("give either `volumes`, or `masses` with `densities`, not both")
+            return require_positive("volumes", require_per_particle("volumes", volumes, n))
+        if masses is None or densities is None:
+            missing = "`densities`" if masses is not None else "`masses`" if densities is not None else "`volumes`"
+            raise ValueError(
+                f"{missing} missing: particle volumes are needed, as `volumes`, or as `masses` with `densities`"
+            )
+        m = require_positive("masses", require_per_particle("masses", masses, n))
+        rho = require_positive("densities", require_per_particle("densities", densities, n))
+        return np.ascontiguousarray(m / rho)
+
+    def _workers_of(self, workers: int | None) -> int:
+        return self._workers if workers is None else require_workers(workers, _available_threads())
+
+    def _run(
+        self,
+        fields: FloatArray,
+        volumes: FloatArray,
+        at: ArrayLike | None,
+        h_query: ArrayLike | None,
+        *,
+        correction: Any,
+        normalize: Any,
+        values: bool,
+        gradients: bool,
+        diagnostics: Any,
+        max_condition: Any,
+        workers: int | None,
+    ) -> tuple[Any, Any, Diagnostics | None]:
+        points, at_particles = self._at(at)
+        hq = self._h_query(h_query, points.shape[0], at_particles)
+        normalize = require_flag("normalize", normalize)
+        diagnostics = require_flag("diagnostics", diagnostics)
+        if normalize and correction is not None:
+            raise ValueError(
+                f"`normalize=True` cannot be combined with correction={correction!r} (the corrections already "
+                "reproduce constants)"
+            )
+        threads = self._workers_of(workers)
+        bound = require_max_condition(max_condition)
+        vals, grads, count, ksum, cond = self._core.evaluate(
+            fields,
+            volumes,
+            points,
+            hq,
+            str(self._h_mode),
+            "none" if correction is None else str(correction),
+            normalize,
+            values,
+            gradients,
+            diagnostics,
+            bound,
+            threads,
+        )
+        if not diagnostics:
+            return vals, grads, None
+        assert count is not None and ksum is not None and cond is not None
+        return vals, grads, Diagnostics(count, ksum, cond)
+
+    # -- public methods -----------------------------------------------------------------------
+    def interpolate(
+        self,
+        values: ArrayLike,
+        at: ArrayLike | None = None,
+        *,
+        volumes: ArrayLike | None = None,
+        masses: ArrayLike | None = None,
+        densities: ArrayLike | None = None,
+        h_query: ArrayLike | None = None,
+        normalize: bool = False,
+        correction: str | None = None,
+        diagnostics: bool = False,
+        max_condition: float = 1e10,
+        workers: int | None = None,
+    ) -> Any:
+        """Field values at ``at``: shape (M,) for ``values`` of shape (N,), (M, F) for (N, F).
+
+        ``correction`` is None or ``"linear"``. With ``diagnostics=True`` returns
+        ``(result, Diagnostics)``.
+        """
+        fields = require_fields("values", values, self.n)
+        require_choice("correction", correction, (None, "linear"))
+        volume = self._volumes(volumes, masses, densities)
+        vals, _, diag = self._run(
+            _columns(fields),
+            volume,
+            at,
+            h_query,
+            correction=correction,
+            normalize=normalize,
+            values=True,
+            gradients=False,
+            diagnostics=diagnostics,
+            max_condition=max_condition,
+            workers=workers,
+        )
+        result = vals[:, 0] if fields.ndim == 1 else vals
+        return (result, diag) if diag is not None else result
+
+    def gradient(
+        self,
+        values: ArrayLike,
+        at: ArrayLike | None = None,
+        *,
+        volumes: ArrayLike | None = None,
+        masses: ArrayLike | None = None,
+        densities: ArrayLike | None = None,
+        h_query: ArrayLike | None = None,
+        normalize: bool = False,
+        correction: str | None = None,
+        diagnostics: bool = False,
+        max_condition: float = 1e10,
+        workers: int | None = None,
+    ) -> Any:
+        """Gradients at ``at``: shape (M, D) for ``values`` of shape (N,), (M, F, D) for (N, F).
+
+        ``correction`` is None, ``"bonet_lok"`` or ``"linear"``.
+        """
+        fields = require_fields("values", values, self.n)
+        require_choice("correction", correction, (None, "bonet_lok", "linear"))
+        volume = self._volumes(volumes, masses, densities)
+        _, grads, diag = self._run(
+            _columns(fields),
+            volume,
+            at,
+            h_query,
+            correction=correction,
+            normalize=normalize,
+            values=False,
+            gradients=True,
+            diagnostics=diagnostics,
+            max_condition=max_condition,
+            workers=workers,
+        )
+        result = grads[:, 0, :] if fields.ndim == 1 else grads
+        return (result, diag) if diag is not None else result
+
+    def density(
+        self,
+        masses: ArrayLike,
+        at: ArrayLike | None = None,
+        *,
+        h_query: ArrayLike | None = None,
+        diagnostics: bool = False,
+        workers: int | None = None,
+    ) -> Any:
+        """Summation density ``sum_j m_j W(y - x_j, h)`` at ``at`` (default: at the particles,
+        each included in its own sum). ``masses`` is a scalar or has shape (N,)."""
+        m = require_positive("masses", require_per_particle("masses", masses, self.n))
+        vals, _, diag = self._run(
+            np.ones((self.n, 1)),
+            np.ascontiguousarray(m),
+            at,
+            h_query,
+            correction=None,
+            normalize=False,
+            values=True,
+            gradients=False,
+            diagnostics=diagnostics,
+            max_condition=1e10,
+            workers=workers,
+        )
+        return (vals[:, 0], diag) if diag is not None else vals[:, 0]
+
+    def divergence(self, vectors: ArrayLike, at: ArrayLike | None = None, **options: Any) -> Any:
+        """Divergence of a vector field of shape (N, D), shape (M,); options as :meth:`gradient`."""
+        field = require_vectors("vectors", vectors, self.n, self.dim)
+        out = self.gradient(field, at, **options)
+        grads, diag = out if isinstance(out, tuple) else (out, None)
+        result = np.trace(grads, axis1=1, axis2=2).copy()
+        return (result, diag) if diag is not None else result
+
+    def curl(self, vectors: ArrayLike, at: ArrayLike | None = None, **options: Any) -> Any:
+        """Curl of a vector field of shape (N, D): shape (M, 3) in 3D, the scalar (M,) in 2D
+        (``dA_y/dx - dA_x/dy``); options as :meth:`gradient`."""
+        if self.dim == 1:
+            raise ValueError("`curl` needs 2 or 3 dimensions, got positions of shape "
+                             f"{self._positions.shape}")
+        field = require_vectors("vectors", vectors, self.n, self.dim)
+        out = self.gradient(field, at, **options)
+        g, diag = out if isinstance(out, tuple) else (out, None)  # g[:, component, derivative]
+        if self.dim == 2:
+            result = g[:, 1, 0] - g[:, 0, 1]
+        else:
+            result = np.stack(
+                [g[:, 2, 1] - g[:, 1, 2], g[:, 0, 2] - g[:, 2, 0], g[:, 1, 0] - g[:, 0, 1]], axis=1
+            )
+        return (result, diag) if diag is not None else result
+
+
+    def to_grid(
+        self,
+        values: ArrayLike,
+        bounds: Sequence[Sequence[float]],
+        shape: Sequence[int],
+        *,
+        method: str = "auto",
+        volumes: ArrayLike | None = None,
+        masses: ArrayLike | None = None,
+        densities: ArrayLike | None = None,
+        normalize: bool = False,
+        workers: int | None = None,
+        **options: Any,
+    ) -> Any:
+        """Values on the cell centres of a regular grid; see :func:`sphcore.to_grid`."""
+        box, counts = _grid_spec(bounds, shape, self.dim)
+        require_choice("method", method, ("auto", "scatter", "gather"))
+        normalize = require_flag("normalize", normalize)
+        scatter_ok = self._h_mode == "scatter" and not any(
+            options.get(key) not in (None, False) for key in ("correction", "h_query", "diagnostics")
+        )
+        if method == "scatter" and not scatter_ok:
+            raise ValueError(
+                "method='scatter' needs h_mode='scatter' and no `correction`, `h_query` or `diagnostics`"
+            )
+        if method == "gather" or not scatter_ok:
+            out = self.interpolate(
+                values, grid_points(box, counts), volumes=volumes, masses=masses, densities=densities,
+                normalize=normalize, workers=workers, **options,
+            )
+            result, diag = out if isinstance(out, tuple) else (out, None)
+            result = result.reshape(counts + result.shape[1:])
+            return (result, diag) if diag is not None else result
+        unknown = set(options) - {"correction", "h_query", "diagnostics", "max_condition"}
+        if unknown:
+            raise TypeError(f"to_grid() got unexpected keyword arguments {sorted(unknown)}")
+        fields = require_fields("values", values, self.n)
+        volume = self._volumes(volumes, masses, densities)
+        spacing = (box[:, 1] - box[:, 0]) / np.array(counts, dtype=float)
+        grid = self._core.scatter_to_grid(
+            _columns(fields),
+            volume,
+            np.ascontiguousarray(box[:, 0]),
+            np.ascontiguousarray(spacing),
+            np.array(counts, dtype=np.int64),
+            normalize,
+            self._workers_of(workers),
+        )
+        return grid.reshape(counts) if fields.ndim == 1 else grid.reshape(counts + (fields.shape[1],))
+
+
+# -- functions ----------------------------------------------------------------------------------
+
+
+def _interpolator(positions: ArrayLike, h: ArrayLike, kernel: KernelLike, box: BoxLike, h_mode: str) -> Interpolator:
+    return Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode)
+
+
+def interpolate(
+    positions: ArrayLike,
+    values: ArrayLike,
+    h: ArrayLike,
+    at: ArrayLike,
+    *,
+    kernel: KernelLike = "m4",
+    volumes: ArrayLike | None = None,
+    masses: ArrayLike | None = None,
+    densities: ArrayLike | None = None,
+    box: BoxLike = None,
+    h_mode: str = "scatter",
+    h_query: ArrayLike | None = None,
+    normalize: bool = False,
+    correction: str | None = None,
+    diagnostics: bool = False,
+    max_condition: float = 1e10,
+    workers: int = 1,
+) -> Any:
+    """SPH interpolation ``sum_j V_j A_j W(at - x_j, h)`` of ``values`` ((N,) or (N, F)) at ``at``
+    ((M, D)); see the module documentation for the options. Returns (M,) or (M, F)."""
+    return _interpolator(positions, h, kernel, box, h_mode).interpolate(
+        values,
+        require_query_points("at", at, require_points("positions", positions).shape[1]),
+        volumes=volumes,
+        masses=masses,
+        densities=densities,
+        h_query=h_query,
+        normalize=normalize,
+        correction=correction,
+        diagnostics=diagnostics,
+        max_condition=max_condition,
+        workers=workers,
+    )
+
+
+def gradient(
+    positions: ArrayLike,
+    values: ArrayLike,
+    h: ArrayLike,
+    at: ArrayLike,
+    *,
+    kernel: KernelLike = "m4",
+    volumes: ArrayLike | None = None,
+    masses: ArrayLike | None = None,
+    densities: ArrayLike | None = None,
+    box: BoxLike = None,
+    h_mode: str = "scatter",
+    h_query: ArrayLike | None = None,
+    normalize: bool = False,
+    correction: str | None = None,
+    diagnostics: bool = False,
+    max_condition: float = 1e10,
+    workers: int = 1,
+) -> Any:
+    """SPH gradient ``sum_j V_j A_j grad W(at - x_j, h)``, corrected with ``correction="bonet_lok"``
+    or ``"linear"``. Returns (M, D) for ``values`` of shape (N,), (M, F, D) for (N, F)."""
+    return _interpolator(positions, h, kernel, box, h_mode).gradient(
+        values,
+        require_query_points("at", at, require_points("positions", positions).shape[1]),
+        volumes=volumes,
+        masses=masses,
+        densities=densities,
+        h_query=h_query,
+        normalize=normalize,
+        correction=correction,
+        diagnostics=diagnostics,
+        max_condition=max_condition,
+        workers=workers,
+    )
+
+
+def density(
+    positions: ArrayLike,
+    masses: ArrayLike,
+    h: ArrayLike,
+    *,
+    kernel: KernelLike = "m4",
+    box: BoxLike = None,
+    at: ArrayLike | None = None,
+    h_mode: str = "scatter",
+    h_query: ArrayLike | None = None,
+    diagnostics: bool = False,
+    workers: int = 1,
+) -> Any:
+    """Summation density ``rho = sum_j m_j W(y - x_j, h)`` at the particles (``at=None``, each
+    counted in its own sum) or at the points ``at``. Returns (N,) or (M,)."""
+    return _interpolator(positions, h, kernel, box, h_mode).density(
+        masses, at, h_query=h_query, diagnostics=diagnostics, workers=workers
+    )
+
+
+def divergence(positions: ArrayLike, vectors: ArrayLike, h: ArrayLike, at: ArrayLike, **options: Any) -> Any:
+    """Divergence of a vector field ``vectors`` (N, D) at ``at``: shape (M,). Keyword options as
+    :func:`gradient` (``kernel``, ``box``, ``h_mode`` and the rest)."""
+    construct = {key: options.pop(key) for key in ("kernel", "box", "h_mode") if key in options}
+    interp = Interpolator(positions, h, **construct)
+    return interp.divergence(vectors, require_query_points("at", at, interp.dim), **options)
+
+
+def curl(positions: ArrayLike, vectors: ArrayLike, h: ArrayLike, at: ArrayLike, **options: Any) -> Any:
+    """Curl of a vector field ``vectors`` (N, D) at ``at``: (M, 3) in 3D, (M,) in 2D. Keyword
+    options as :func:`gradient`."""
+    construct = {key: options.pop(key) for key in ("kernel", "box", "h_mode") if key in options}
+    interp = Interpolator(positions, h, **construct)
+    return interp.curl(vectors, require_query_points("at", at, interp.dim), **options)
+
+
+def _grid_spec(bounds: Any, shape: Any, dim: int | None = None) -> tuple[FloatArray, tuple[int, ...]]:
+    try:
+        counts = tuple(shape)
+    except TypeError:
+        raise TypeError(f"`shape` must be a sequence of integers, got {type(shape).__name__} {shape!r}") from None
+    if len(counts) not in (1, 2, 3) or (dim is not None and len(counts) != dim):
+        want = f"{dim} entries like `positions`" if dim is not None else "1, 2 or 3 entries"
+        raise ValueError(f"`shape` must have {want}, got {counts!r}")
+    for axis, count in enumerate(counts):
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+            raise ValueError(f"`shape` entries must be integers >= 1, got {count!r} for axis {axis}")
+    box = as_float_array("bounds", bounds)
+    if box.shape != (len(counts), 2):
+        raise ValueError(
+            f"`bounds` must have shape ({len(counts)}, 2) (one (lo, hi) per axis of `shape`), got {box.shape}"
+        )
+    if not np.all(np.isfinite(box)) or np.any(box[:, 1] <= box[:, 0]):
+        raise ValueError(f"`bounds` must be finite with lo < hi on every axis, got {box.tolist()}")
+    return box, tuple(int(c) for c in counts)
+
+
+def grid_points(bounds: ArrayLike, shape: Sequence[int]) -> FloatArray:
+    """Cell centres of a regular grid: ``bounds[a] = (lo, hi)``, ``shape[a]`` cells on axis a,
+    centre ``lo + (i + 1/2) * ((hi - lo) / shape[a])``; returns (prod(shape), D), the last axis
+    fastest (C order, matching ``result.reshape(shape)``)."""
+    box, counts = _grid_spec(bounds, shape)
+    axes = [lo + (np.arange(count) + 0.5) * ((hi - lo) / count) for (lo, hi), count in zip(box, counts)]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    return np.ascontiguousarray(np.stack([m.reshape(-1) for m in mesh], axis=1))
+
+
+def to_grid(
+    positions: ArrayLike,
+    values: ArrayLike,
+    h: ArrayLike,
+    bounds: Sequence[Sequence[float]],
+    shape: Sequence[int],
+    *,
+    kernel: KernelLike = "m4",
+    box: BoxLike = None,
+    h_mode: str = "scatter",
+    method: str = "auto",
+    **options: Any,
+) -> Any:
+    """Interpolates ``values`` onto the cell centres of a regular grid (see :func:`grid_points`).
+
+    Returns an array of shape ``shape`` (or ``(*shape, F)`` for ``values`` of shape (N, F)),
+    equal (to rounding) to :func:`interpolate` at ``grid_points(bounds, shape)``; other keyword
+    options as :func:`interpolate`. ``method="scatter"`` spreads each particle over the grid points
+    in its support (fast; scatter smoothing lengths, plain or Shepard-normalised sums only),
+    ``"gather"`` evaluates :func:`interpolate` at every point, ``"auto"`` (default) scatters
+    whenever the options allow it.
+    """
+    interp = Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode)
+    return interp.to_grid(values, bounds, shape, method=method, **options)

@@ -1,0 +1,62 @@
+"""Results are bit-identical for any number of workers (each output has a single writer)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import sphcore
+
+
+@pytest.fixture(scope="module")
+def problem():
+    rng = np.random.default_rng(42)
+    n, m = 4000, 20000  # several chunks of queries, so the work is really shared out
+    x = rng.uniform(0.0, 1.0, (n, 3))
+    h = 0.06 * rng.uniform(0.8, 1.2, n)
+    f = np.stack([np.sin(2 * np.pi * x[:, 0]) * np.cos(2 * np.pi * x[:, 1]) + x[:, 2], x[:, 0] ** 2], axis=1)
+    at = rng.uniform(0.0, 1.0, (m, 3))
+    return x, h, f, at, np.full(n, 1.0 / n)
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        dict(),
+        dict(normalize=True),
+        dict(correction="linear"),
+        dict(box=1.0, h_mode="symmetric", h_query=0.06),
+    ],
+    ids=["plain", "shepard", "linear", "periodic-symmetric"],
+)
+def test_values_identical_for_any_workers(problem, options):
+    x, h, f, at, v = problem
+    results = [sphcore.interpolate(x, f, h, at, volumes=v, workers=w, **options) for w in (1, 2, -1)]
+    for other in results[1:]:
+        np.testing.assert_array_equal(other, results[0])
+
+
+@pytest.mark.parametrize("correction", [None, "bonet_lok", "linear"])
+def test_gradients_and_diagnostics_identical_for_any_workers(problem, correction):
+    x, h, f, at, v = problem
+    out = [sphcore.gradient(x, f, h, at, volumes=v, correction=correction, diagnostics=True, workers=w) for w in (1, 2, -1)]
+    for grads, diag in out[1:]:
+        np.testing.assert_array_equal(grads, out[0][0])
+        for a, b in zip(diag, out[0][1]):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_interpolator_default_workers_and_density(problem):
+    x, h, _, at, v = problem
+    serial = sphcore.Interpolator(x, h)
+    parallel = sphcore.Interpolator(x, h, workers=-1)
+    np.testing.assert_array_equal(serial.density(v), parallel.density(v))
+    np.testing.assert_array_equal(serial.density(v, at), parallel.density(v, at, workers=2))
+
+
+def test_to_grid_scatter_identical_for_any_workers(problem):
+    x, h, f, _, v = problem
+    bounds = [(0.0, 1.0)] * 3
+    grids = [sphcore.to_grid(x, f, h, bounds, (24, 20, 16), volumes=v, normalize=True, box=1.0, method="scatter", workers=w) for w in (1, 2, -1)]
+    for other in grids[1:]:
+        np.testing.assert_array_equal(other, grids[0])
