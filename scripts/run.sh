@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# sphcore's main job on a fresh machine: set up, then print the kernel table.
+# sphcore's main job on a fresh machine: set up, then run the study of the paper's claims and
+# write report/report.html, report/report.md and report/results.json. Arguments go to
+# `sphcore report` (e.g. --quick, --dims 1,2, --kernels m4,lorentzian, --out DIR).
 set -euo pipefail
-. "$(dirname "$0")/setup.sh"
-sphcore kernels "$@"
+. "$(dirname "$0")/setup.sh" report
+sphcore report "$@"

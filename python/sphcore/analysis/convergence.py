@@ -1,0 +1,309 @@
+"""Measured convergence and consistency of SPH interpolation, kernel by kernel.
+
+The set-up is the textbook one: a smooth periodic field on the unit box, particles on a lattice of
+spacing ``dx`` (optionally each moved by a uniform random offset of up to ``disorder * dx`` per
+axis), volumes ``dx^D`` (uniform density), and a support radius ``R h = support * dx`` held fixed
+in units of the spacing, so that every kernel sees the same neighbours. The interpolant and its
+gradient are evaluated at fixed random points (independent of the resolution) and compared with
+the exact field; the order of convergence is the least-squares slope of log(error) against
+log(h), with its standard error.
+
+Methods: ``plain`` SPH summation, ``shepard`` (divided by the kernel sum; for gradients the
+Bonet-Lok kernel-gradient correction takes its place) and ``linear`` (the reproducing-kernel
+correction, exact for linear fields).
+
+The paper's kernel W_eps has a width ``eps`` in units of its support d_W = 2h (the reading of its
+proof, where eps multiplies d_W). Three schedules: eps fixed; eps proportional to h; eps
+proportional to h^2 (both from eps_0 at the coarsest resolution). As a length, eps d_W, the first
+is "eps = O(h)" and the second "eps = O(h^2)".
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..kernels import Kernel, kernel
+
+__all__ = [
+    "ConvergenceCase",
+    "ConvergenceSettings",
+    "FIELDS",
+    "fit_order",
+    "lattice",
+    "run_case",
+    "linear_field_gradient",
+    "partition_of_unity",
+]
+
+FloatArray = NDArray[np.float64]
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class Field:
+    """A smooth periodic test field on the unit box and its gradient."""
+
+    label: str
+    value: Callable[[FloatArray], FloatArray]
+    gradient: Callable[[FloatArray], FloatArray]
+
+
+def _sin_product_value(x: FloatArray) -> FloatArray:
+    result: FloatArray = np.prod(np.sin(TWO_PI * x), axis=1)
+    return result
+
+
+def _sin_product_gradient(x: FloatArray) -> FloatArray:
+    s = np.sin(TWO_PI * x)
+    c = np.cos(TWO_PI * x)
+    grad = np.empty_like(x)
+    for axis in range(x.shape[1]):
+        others = np.prod(np.delete(s, axis, axis=1), axis=1) if x.shape[1] > 1 else 1.0
+        grad[:, axis] = TWO_PI * c[:, axis] * others
+    return grad
+
+
+FIELDS = {
+    1: Field("sin(2 pi x)", _sin_product_value, _sin_product_gradient),
+    2: Field("sin(2 pi x) sin(2 pi y)", _sin_product_value, _sin_product_gradient),
+    3: Field("sin(2 pi x) sin(2 pi y) sin(2 pi z)", _sin_product_value, _sin_product_gradient),
+}
+
+
+@dataclass(frozen=True)
+class ConvergenceSettings:
+    """Resolutions (particles per axis) per dimension, and the fixed parts of the set-up."""
+
+    resolutions: dict[int, tuple[int, ...]]
+    resolved_resolutions: dict[int, tuple[int, ...]]  # for the resolved support (box > 2 R h)
+    support: float = 2.4  # R h in units of the spacing: ~ 5, 18 and 58 neighbours in 1, 2, 3 D
+    resolved_support: float = 10.0  # enough to sample W_eps's core (eps d_W = 1 spacing at eps = 0.1)
+    points: int = 2000  # evaluation points
+    disorders: tuple[float, ...] = (0.0, 0.1, 0.3)
+    eps0: float = 0.1
+    resolved_dims: tuple[int, ...] = (1, 2, 3)  # where the resolved-support series runs
+
+    @classmethod
+    def quick(cls) -> ConvergenceSettings:
+        return cls(
+            {1: (32, 64, 128, 256, 512), 2: (16, 24, 32, 48, 64), 3: (8, 10, 12, 16, 20)},
+            {1: (64, 128, 256, 512, 1024), 2: (24, 32, 48, 64, 96), 3: (24, 28, 32, 36, 40)},
+            resolved_dims=(1, 2),
+        )
+
+    @classmethod
+    def full(cls) -> ConvergenceSettings:
+        return cls(
+            {1: (32, 64, 128, 256, 512, 1024, 2048), 2: (16, 24, 32, 48, 64, 96, 128), 3: (8, 12, 16, 24, 32, 40)},
+            {1: (64, 128, 256, 512, 1024, 2048, 4096), 2: (24, 32, 48, 64, 96, 128, 192), 3: (24, 28, 32, 40, 48, 56)},
+            points=4000,
+        )
+
+
+@dataclass
+class ConvergenceCase:
+    """One line of a log-log plot: errors against h for one kernel, set-up and method."""
+
+    dim: int
+    kernel: str
+    params: dict[str, Any]
+    eps_schedule: str | None
+    disorder: float
+    method: str
+    quantity: str  # "value" or "gradient"
+    support: float = 2.4  # R h in lattice spacings
+    resolutions: list[int] = field(default_factory=list)
+    h: list[float] = field(default_factory=list)
+    l2: list[float] = field(default_factory=list)
+    linf: list[float] = field(default_factory=list)
+    order_l2: float = float("nan")
+    order_l2_error: float = float("nan")
+    order_linf: float = float("nan")
+    order_linf_error: float = float("nan")
+
+    @property
+    def label(self) -> str:
+        params = ", ".join(f"{k}={v:g}" for k, v in self.params.items() if not isinstance(v, bool))
+        name = f"{self.kernel}({params})" if params else self.kernel
+        if self.eps_schedule:
+            name += f" [eps {self.eps_schedule}]"
+        return name
+
+    def as_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["label"] = self.label
+        return out
+
+
+def fit_order(h: Sequence[float], error: Sequence[float]) -> tuple[float, float]:
+    """Least-squares order p in error ~ C h^p, with its standard error (NaN for < 3 points)."""
+    x = np.log(np.asarray(h, dtype=float))
+    y = np.log(np.asarray(error, dtype=float))
+    good = np.isfinite(y)
+    x, y = x[good], y[good]
+    if x.size < 2:
+        return float("nan"), float("nan")
+    slope, intercept = np.polyfit(x, y, 1)
+    if x.size < 3:
+        return float(slope), float("nan")
+    residual = y - (slope * x + intercept)
+    standard_error = math.sqrt(float(residual @ residual) / (x.size - 2) / float(((x - x.mean()) ** 2).sum()))
+    return float(slope), standard_error
+
+
+def lattice(dim: int, n: int, disorder: float, rng: np.random.Generator) -> FloatArray:
+    """n^dim particles on the cell-centred lattice of the unit box, each moved by up to
+    ``disorder`` spacings per axis (uniformly), wrapped back into [0, 1)."""
+    axis = (np.arange(n) + 0.5) / n
+    grid = np.stack(np.meshgrid(*([axis] * dim), indexing="ij"), axis=-1).reshape(-1, dim)
+    if disorder > 0:
+        grid = grid + rng.uniform(-disorder, disorder, size=grid.shape) / n
+    return np.mod(grid, 1.0)
+
+
+def _kernel_for(name: str, params: dict[str, Any], schedule: str | None, h_ratio: float) -> Kernel:
+    """The kernel at one resolution; ``h_ratio`` = h / h_coarsest for the eps schedules."""
+    if schedule is None or schedule == "fixed":
+        return kernel(name, **params)
+    eps = float(params["eps"])
+    if schedule == "proportional to h":
+        return kernel(name, **{**params, "eps": eps * h_ratio})
+    if schedule == "proportional to h^2":
+        return kernel(name, **{**params, "eps": eps * h_ratio**2})
+    raise ValueError(f"unknown eps schedule {schedule!r}")
+
+
+def _engine() -> Any:
+    from ..interpolate import Interpolator  # the neighbour-sum engine
+
+    return Interpolator
+
+
+VALUE_METHODS: dict[str, dict[str, Any]] = {
+    "plain": {}, "shepard": {"normalize": True}, "linear": {"correction": "linear"}
+}
+GRADIENT_METHODS: dict[str, dict[str, Any]] = {
+    "plain": {}, "bonet_lok": {"correction": "bonet_lok"}, "linear": {"correction": "linear"}
+}
+
+
+def run_case(
+    dim: int,
+    kernel_name: str,
+    params: dict[str, Any],
+    disorder: float,
+    settings: ConvergenceSettings,
+    seed: int,
+    eps_schedule: str | None = None,
+    support: float | None = None,
+) -> list[ConvergenceCase]:
+    """Every method, for values and gradients, over the resolutions of ``dim``; one seed for the
+    evaluation points and one per resolution for the disorder, all derived from ``seed``.
+    ``support`` (R h in spacings) defaults to the settings' value."""
+    resolved = support is not None and support != settings.support
+    support = settings.support if support is None else support
+    interpolator = _engine()
+    fld = FIELDS[dim]
+    evaluation = np.random.default_rng([seed, dim, 0]).uniform(0.0, 1.0, size=(settings.points, dim))
+    exact_value = fld.value(evaluation)
+    exact_gradient = fld.gradient(evaluation)
+    cases = {
+        (quantity, method): ConvergenceCase(
+            dim, kernel_name, dict(params), eps_schedule, disorder, method, quantity, support
+        )
+        for quantity, methods in (("value", VALUE_METHODS), ("gradient", GRADIENT_METHODS))
+        for method in methods
+    }
+    resolutions = (settings.resolved_resolutions if resolved else settings.resolutions)[dim]
+    box = [1.0] * dim
+    for n in resolutions:
+        spacing = 1.0 / n
+        rng = np.random.default_rng([seed, dim, n, int(round(disorder * 1000))])
+        positions = lattice(dim, n, disorder, rng)
+        values = fld.value(positions)
+        volumes = np.full(positions.shape[0], spacing**dim)
+        k = _kernel_for(kernel_name, params, eps_schedule, (1.0 / n) / (1.0 / resolutions[0]))
+        h = support * spacing / k.radius
+        engine = interpolator(positions, h, kernel=k, box=box)
+        for method, options in VALUE_METHODS.items():
+            result = engine.interpolate(values, evaluation, volumes=volumes, **options)
+            err = result - exact_value
+            case = cases[("value", method)]
+            case.resolutions.append(n)
+            case.h.append(h)
+            case.l2.append(float(np.sqrt(np.mean(err**2))))
+            case.linf.append(float(np.max(np.abs(err))))
+        for method, options in GRADIENT_METHODS.items():
+            result = engine.gradient(values, evaluation, volumes=volumes, **options)
+            err = np.linalg.norm(result - exact_gradient, axis=1) / TWO_PI  # relative to the amplitude
+            case = cases[("gradient", method)]
+            case.resolutions.append(n)
+            case.h.append(h)
+            case.l2.append(float(np.sqrt(np.mean(err**2))))
+            case.linf.append(float(np.max(err)))
+    for case in cases.values():
+        case.order_l2, case.order_l2_error = fit_order(case.h, case.l2)
+        case.order_linf, case.order_linf_error = fit_order(case.h, case.linf)
+    return list(cases.values())
+
+
+def linear_field_gradient(
+    kernel_or_name: str | Kernel, dim: int = 1, n: int = 64, disorder: float = 0.0, seed: int = 0,
+    support: float = 2.4, **params: Any,
+) -> dict[str, float]:
+    """The SPH gradient of the linear field f = x (exact gradient 1) in the interior of an open
+    lattice: plain summation and the linear correction. A kernel that does not vanish at its edge
+    loses the boundary term of the integration by parts, and its plain gradient misses 1."""
+    k = kernel(kernel_or_name, **params)
+    rng = np.random.default_rng([seed, dim, n])
+    positions = lattice(dim, n, disorder, rng)
+    spacing = 1.0 / n
+    volumes = np.full(positions.shape[0], spacing**dim)
+    h = support * spacing / k.radius
+    centre = np.full((1, dim), 0.5)
+    values = positions[:, 0].copy()
+    engine = _engine()(positions, h, kernel=k)
+    plain = engine.gradient(values, centre, volumes=volumes)[0, 0]
+    linear = engine.gradient(values, centre, volumes=volumes, correction="linear")[0, 0]
+    return {"plain": float(plain), "linear": float(linear)}
+
+
+def partition_of_unity(
+    names: Sequence[tuple[str, dict[str, Any]]], dim: int, supports: Sequence[float], seed: int = 0,
+    n: int | None = None, points: int = 2000,
+) -> dict[str, dict[float, float]]:
+    """max |sum_j V_j W(y - x_j) - 1| over random points y of the periodic lattice, for each
+    kernel and support radius (in spacings): how many neighbours a kernel needs before plain SPH
+    reproduces a constant."""
+    interpolator = _engine()
+    n = n or {1: 128, 2: 48, 3: 24}[dim]
+    positions = lattice(dim, n, 0.0, np.random.default_rng(seed))
+    volumes = np.full(positions.shape[0], n**-dim)
+    ones = np.ones(positions.shape[0])
+    at = np.random.default_rng([seed, dim, 1]).uniform(0.0, 1.0, size=(points, dim))
+    out: dict[str, dict[float, float]] = {}
+    for name, params in names:
+        k = kernel(name, **params)
+        row = {}
+        for support in supports:
+            engine = interpolator(positions, support / n / k.radius, kernel=k, box=[1.0] * dim)
+            row[float(support)] = float(np.max(np.abs(engine.interpolate(ones, at, volumes=volumes) - 1.0)))
+        out[_label(k)] = row
+    return out
+
+
+def _label(k: Kernel) -> str:
+    params = ", ".join(f"{key}={value:g}" for key, value in k.params.items() if not isinstance(value, bool))
+    return f"{k.name}({params})" if params else k.name
+
+
+def summary_orders(cases: Iterable[ConvergenceCase]) -> dict[str, float]:
+    """order_l2 by 'dim/kernel/disorder/method/quantity' key, for verdicts and JSON."""
+    return {
+        f"{c.dim}/{c.label}/{c.disorder:g}/{c.method}/{c.quantity}": c.order_l2 for c in cases
+    }

@@ -1,0 +1,159 @@
+"""The quick study end to end: its numbers against independent computations, its files, and its
+determinism."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import sphcore
+from sphcore import reference
+from sphcore.analysis import convergence as conv
+from sphcore.analysis.study import StudyOptions, run_study, write_report
+
+pytest.importorskip("matplotlib")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+    out = tmp_path_factory.mktemp("report")
+    result = run_study(StudyOptions(quick=True), progress=False)
+    write_report(result, out, progress=False)
+    return out, json.loads((out / "results.json").read_text())
+
+
+def _case(cases: list[dict[str, Any]], **match: Any) -> dict[str, Any]:
+    found = [c for c in cases if all(c[k] == v for k, v in match.items())]
+    assert len(found) == 1, (match, len(found))
+    return found[0]
+
+
+def test_sigma_of_w_eps_against_the_closed_form(report: tuple[Path, dict[str, Any]]) -> None:
+    _, data = report
+    row = _case(data["properties"], kernel="lorentzian", dim=3)
+    eps = 0.1
+    closed = 1.0 / (4 * math.pi * 8 * (eps / math.pi) * (1 - eps * math.atan(1 / eps)))
+    assert row["sigma"] == pytest.approx(closed, rel=1e-14)
+    assert row["edge_ratio"] == pytest.approx(eps**2 / (1 + eps**2), rel=1e-13)
+    assert row["smoothness_order"] == -1
+
+
+def test_printed_prefactor_integral_against_the_closed_form(report: tuple[Path, dict[str, Any]]) -> None:
+    _, data = report
+    for row in data["prefactor"]:
+        eps, dim = row["eps"], row["dim"]
+        closed = {
+            1: math.atan(1 / eps) / math.pi,
+            2: eps * math.log1p(1 / eps**2) / (2 * math.pi),
+            3: (eps / math.pi) * (1 - eps * math.atan(1 / eps)),
+        }[dim]
+        assert row["integral"] == pytest.approx(closed, rel=1e-12)
+
+
+def test_m4_interpolation_on_a_lattice_converges_at_second_order(report: tuple[Path, dict[str, Any]]) -> None:
+    _, data = report
+    for dim in (2, 3):
+        case = _case(data["convergence"], dim=dim, kernel="m4", disorder=0.0, method="plain", quantity="value")
+        assert 1.7 < case["order_l2"] < 2.3, case["order_l2"]
+    # with the linear correction, also on 30 % disordered particles
+    case = _case(data["convergence"], dim=2, kernel="m4", disorder=0.3, method="linear", quantity="value")
+    assert 1.7 < case["order_l2"] < 2.3, case["order_l2"]
+
+
+def test_an_error_of_the_study_against_brute_force_numpy(report: tuple[Path, dict[str, Any]]) -> None:
+    # The coarsest 1D M4 lattice case, recomputed with the NumPy reference kernel, by hand.
+    _, data = report
+    case = _case(data["convergence"], dim=1, kernel="m4", disorder=0.0, method="plain", quantity="value")
+    settings = conv.ConvergenceSettings.quick()
+    n = case["resolutions"][0]
+    positions = (np.arange(n) + 0.5) / n
+    at = np.random.default_rng([0, 1, 0]).uniform(0.0, 1.0, size=settings.points)
+    h = settings.support / n / 2.0
+    separation = at[:, None] - positions[None, :]
+    separation -= np.round(separation)  # minimum image in the unit box
+    weights = reference.W("m4", np.abs(separation), h, 1) / n
+    estimate = weights @ np.sin(2 * np.pi * positions)
+    l2 = float(np.sqrt(np.mean((estimate - np.sin(2 * np.pi * at)) ** 2)))
+    assert case["l2"][0] == pytest.approx(l2, rel=1e-10)
+    assert case["h"][0] == pytest.approx(h, rel=1e-15)
+
+
+def test_linear_correction_reproduces_the_gradient_of_a_linear_field(report: tuple[Path, dict[str, Any]]) -> None:
+    _, data = report
+    for label, row in data["linear_field"].items():
+        assert row["lattice_linear"] == pytest.approx(1.0, abs=1e-9), label
+        assert row["disordered_linear"] == pytest.approx(1.0, abs=1e-9), label
+    m4 = data["linear_field"]["m4 1D"]["lattice_plain"]
+    w_eps = data["linear_field"]["W_eps (eps=0.1) 1D"]["lattice_plain"]
+    assert m4 == pytest.approx(1.0, abs=1e-6)
+    assert w_eps < 0.99  # the edge jump drops the boundary term
+
+
+def test_partition_of_unity_is_exact_for_m4_at_integer_h(report: tuple[Path, dict[str, Any]]) -> None:
+    # Schoenberg's B-splines sum to one on a lattice when h is a whole number of spacings:
+    # a support of 4 spacings is h = 2 dx for M4.
+    _, data = report
+    assert data["partition_of_unity"]["1"]["m4"]["4"] < 1e-13
+    assert data["partition_of_unity"]["1"]["lorentzian(eps=0.1)"]["2.4"] > 0.1
+
+
+def test_verdicts_cover_the_claims(report: tuple[Path, dict[str, Any]]) -> None:
+    _, data = report
+    verdicts = {v["claim"]: v for v in data["verdicts"]}
+    assert len(verdicts) >= 10
+    for verdict in verdicts.values():
+        assert verdict["verdict"] in {"holds", "holds partly", "does not hold"}
+        assert any(ch.isdigit() for ch in verdict["evidence"])
+    assert verdicts["W_eps is infinitely differentiable"]["verdict"] == "does not hold"
+    assert verdicts["O(h^4) accuracy (second moment zero)"]["verdict"] == "does not hold"
+
+
+def _png(path: Path) -> np.ndarray:
+    import matplotlib.image
+
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    return np.asarray(matplotlib.image.imread(path))
+
+
+def test_files_and_figures(report: tuple[Path, dict[str, Any]]) -> None:
+    out, data = report
+    html = (out / "report.html").read_text()
+    markdown = (out / "report.md").read_text()
+    assert len(data["figures"]) >= 4 + 6
+    for figure in data["figures"]:
+        image = _png(out / figure["file"])
+        height, width = image.shape[:2]
+        assert width >= 400 and height >= 250
+        assert float(np.std(image[..., :3])) > 0.05  # not blank
+        assert figure["file"] in markdown
+    assert html.count("data:image/png;base64,") == len(data["figures"])
+    assert "src='http" not in html and 'src="http' not in html  # self-contained
+    assert "Verdicts" in html and "does not hold" in html
+
+
+def test_deterministic(tmp_path: Path) -> None:
+    options = StudyOptions(quick=True, kernels=("m4",), dims=(1,), seed=3)
+    first = run_study(options, progress=False).as_dict()
+    second = run_study(options, progress=False).as_dict()
+    assert json.dumps(first, sort_keys=True) == json.dumps(second, sort_keys=True)
+
+
+def test_options_are_validated() -> None:
+    with pytest.raises(ValueError, match="`dims` must be among 1, 2, 3, got 4"):
+        StudyOptions(dims=(4,))
+    with pytest.raises(ValueError, match="unknown kernel 'nope'"):
+        StudyOptions(kernels=("nope",))
+
+
+def test_cli_rejects_bad_dims(capsys: pytest.CaptureFixture[str]) -> None:
+    from sphcore.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["report", "--dims", "1,5"])
+    assert "--dims takes" in capsys.readouterr().err
+    assert sphcore.kernel("m4").radius == 2.0
