@@ -494,12 +494,14 @@ def _orders_table(cases: Sequence[conv.ConvergenceCase], dim: int, quantity: str
                 match = [c for c in chosen if group(c) == label and c.method == m and c.disorder == d]
                 if match:
                     c = match[0]
-                    row.append(f"{c.order_l2:.2f}±{c.order_l2_error:.2f} ({c.l2[-1]:.1e})")
+                    row.append(f"{c.order_l2:.2f}±{c.order_l2_error:.2f} ({c.l2[-1]:.1e}); "
+                               f"L∞ {c.order_linf:.2f}±{c.order_linf_error:.2f} ({c.linf[-1]:.1e})")
                 else:
                     row.append("")
         rows.append(row)
     return Table(header, rows, caption=f"Fitted order p of the L2 error of the {quantity} (error ~ h^p), ± its "
-                                       f"standard error, and the L2 error at the finest resolution, {dim}D.")
+                                       f"standard error, and the L2 error at the finest resolution; then the same "
+                                       f"for the L∞ error. {dim}D.")
 
 
 def write_report(result: StudyResult, out: str | Path, progress: bool = True) -> dict[str, Path]:
