@@ -442,6 +442,7 @@ def _convergence_figure(
 
     matplotlib.use("Agg")
     from matplotlib.figure import Figure as MplFigure
+    from matplotlib.ticker import NullFormatter
 
     from .figures import FigureFile
 
@@ -459,13 +460,12 @@ def _convergence_figure(
                 if c.method == method and c.disorder == disorder:
                     ax.loglog(c.h, c.l2, marker="o", ms=3, lw=1.3, color=colours[group(c)],
                               label=f"{group(c)}: p = {c.order_l2:.2f}")
-            h = np.array(chosen[0].h) if chosen else np.array([1e-2, 1e-1])
             ref = [c for c in chosen if c.method == method and c.disorder == disorder]
             if ref:
                 anchor = np.nanmedian([c.l2[0] for c in ref])
                 ax.loglog(ref[0].h, anchor * (np.array(ref[0].h) / ref[0].h[0]) ** 2, color="0.6", lw=0.8, ls="--",
                           label="slope 2")
-            del h
+            ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels of a log axis overlap
             ax.set_title(f"{method}, disorder {disorder:.0%}", fontsize=9)
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=6, loc="lower right")
