@@ -62,6 +62,20 @@
 #define SPHCORE_SIMD
 #endif
 
+// Run-time dispatch of the point pair loops to AVX-512 on x86-64 with GCC (the build itself stays
+// portable). Contraction into fused multiply-adds is switched off there, so both versions round
+// identically. SPHCORE_NO_DISPATCH turns it off.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(SPHCORE_NO_DISPATCH)
+#define SPHCORE_X86_DISPATCH 1
+#include <immintrin.h>
+#define SPHCORE_TARGET_AVX512 __attribute__((target("avx512f"), optimize("fp-contract=off")))
+#endif
+#if defined(__GNUC__)
+#define SPHCORE_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define SPHCORE_ALWAYS_INLINE inline
+#endif
+
 namespace sphcore {
 
 enum class SmoothingMode { query, particle, symmetric };
@@ -98,6 +112,26 @@ inline int max_threads() {
 }
 
 namespace detail {
+
+#ifdef SPHCORE_X86_DISPATCH
+inline bool has_avx512() {
+  static const bool yes = __builtin_cpu_supports("avx512f");
+  return yes;
+}
+#endif
+
+// The kernel's f(q) in the point pair loops: the kernel's own, or for M4 the same arithmetic
+// written without branches (equal for every q >= 0: the missing terms are exact zeros), so that
+// the loop vectorises.
+template <int D, class Kernel>
+SPHCORE_ALWAYS_INLINE double pair_kernel(const Kernel& kernel, double q) {
+  return kernel.template f<D>(q);
+}
+template <int D>
+SPHCORE_ALWAYS_INLINE double pair_kernel(const M4<double>&, double q) {
+  const double a = std::max(2 - q, 0.0), b = std::max(1 - q, 0.0);
+  return a * a * a / 4 - b * b * b;
+}
 
 // floor and ceil for values well inside the Index range: std::floor is a library call on baseline
 // x86-64 (no SSE4.1), and these run for every row of grid points a particle touches.
@@ -517,6 +551,14 @@ SPHCORE_OMP(for schedule(dynamic, 64))
         for (Index t = first; t < last; ++t) {
           try {
             const Index i = query_order[t];
+#if defined(__GNUC__)
+            // Queries are visited in spatial order, not in memory order: fetch ahead.
+            if (t + 8 < last) {
+              const Index ahead = query_order[t + 8];
+              __builtin_prefetch(job.at.data() + ahead * job.at.rowStride());
+              if (job.out.values) __builtin_prefetch(job.out.values + ahead * job.nf, 1);
+            }
+#endif
             query<Mo, Mode>(kernel, job, i, acc, candidates);
             finish<Mo>(job, i, acc);
           } catch (...) {
@@ -543,15 +585,34 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     std::array<Index, D> cell{};
     double radius = -1;
 
+    // The point path: candidate rows, and room for `needed` packed pairs.
+    std::vector<Index> row_begin, row_end;
+    std::vector<double> row_shift, packed_weight, packed_field;
+    Index rows = 0;
+    void grow_rows(Index needed) {
+      const std::size_t n = static_cast<std::size_t>(std::max<Index>({needed, 2 * Index(row_begin.size()), 64}));
+      row_begin.resize(n);
+      row_end.resize(n);
+      row_shift.resize(n * D);
+    }
+    void grow_selection(Index needed) {
+      const std::size_t n = static_cast<std::size_t>(std::max<Index>({needed, 2 * Index(selected.size()), 256}));
+      if (scratch.size() < n) scratch.resize(n);
+      if (kernel_values.size() < n) kernel_values.resize(n);
+      if (selected.size() < n) selected.resize(n);
+      if (packed_weight.size() < n) packed_weight.resize(n);
+      if (packed_field.size() < n) packed_field.resize(n);
+    }
+
     void grow(Index needed, Index nf, bool per_particle) {
       if (Index(weight.size()) >= needed) return;
       const std::size_t n = static_cast<std::size_t>(std::max<Index>(needed, 2 * Index(weight.size())));
       for (auto& column : x) column.resize(n);
       weight.resize(n);
       weighted.resize(n * static_cast<std::size_t>(nf));
-      scratch.resize(n);
-      kernel_values.resize(n);
-      selected.resize(n);
+      if (scratch.size() < n) scratch.resize(n);
+      if (kernel_values.size() < n) kernel_values.resize(n);
+      if (selected.size() < n) selected.resize(n);
       if (per_particle) {
         inverse_h.resize(n);
         norm.resize(n);
@@ -565,29 +626,288 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   // (weighted[f * capacity + t]) so that each field's sum streams.
   void gather(const Job& job, const Point& lo, const Point& hi, double radius, bool per_particle,
               Candidates& cand) const {
-    Index count = 0;
-    search_.for_each_candidate_range(lo, hi, radius, [&](Index begin, Index end, const Point&) { count += end - begin; });
+    // One walk, recording the ranges; then the copy.
+    Index rows = 0, count = 0;
+    auto record = [&](Index begin, Index end, const Point& shift) {
+      if (rows == Index(cand.row_begin.size())) cand.grow_rows(rows + 1);
+      cand.row_begin[rows] = begin;
+      cand.row_end[rows] = end;
+      for (int a = 0; a < D; ++a) cand.row_shift[rows * D + a] = shift[a];
+      ++rows;
+      count += end - begin;
+    };
+    if (!search_.for_each_range_near(lo, hi, radius, record)) search_.for_each_candidate_range(lo, hi, radius, record);
     cand.grow(count, job.nf, per_particle);
     const Index capacity = Index(cand.weight.size());
     Index t = 0;
-    search_.for_each_candidate_range(lo, hi, radius, [&](Index begin, Index end, const Point& shift) {
+    for (Index r = 0; r < rows; ++r) {
+      const Index begin = cand.row_begin[r], end = cand.row_end[r], len = end - begin;
       for (int a = 0; a < D; ++a) {
-        const double* X = search_.coordinate(a);
+        const double* X = search_.coordinate(a) + begin;
+        const double shift = cand.row_shift[r * D + a];
         double* out = cand.x[a].data() + t;
-        for (Index s = begin; s < end; ++s) out[s - begin] = X[s] + shift[a];
+        for (Index s = 0; s < len; ++s) out[s] = X[s] + shift;
       }
       std::copy(job.weight + begin, job.weight + end, cand.weight.data() + t);
-      for (Index f = 0; f < job.nf; ++f)
-        for (Index s = begin; s < end; ++s) cand.weighted[f * capacity + t + (s - begin)] = job.weighted[s * job.nf + f];
+      if (job.nf == 1) {
+        std::copy(job.weighted + begin, job.weighted + end, cand.weighted.data() + t);
+      } else {
+        for (Index f = 0; f < job.nf; ++f)
+          for (Index s = begin; s < end; ++s) cand.weighted[f * capacity + t + (s - begin)] = job.weighted[s * job.nf + f];
+      }
       if (per_particle) {
         std::copy(job.inverse_h + begin, job.inverse_h + end, cand.inverse_h.data() + t);
         std::copy(job.norm + begin, job.norm + end, cand.norm.data() + t);
         std::copy(job.reach2 + begin, job.reach2 + end, cand.reach2.data() + t);
         std::copy(job.h + begin, job.h + end, cand.h.data() + t);
       }
-      t += end - begin;
-    });
+      t += len;
+    }
     cand.size = t;
+  }
+
+  // Values with one smoothing length for the query (the hot path). The cell rows near the query's
+  // cell (pruned by their exact distance to it) are listed once per cell; then one pass over the sorted
+  // particle arrays computes squared distances and compacts the pairs inside the support
+  // (branch-free) into packed arrays of r^2, V_j and V_j A_j; then the kernel and the sums run on
+  // those only. The pair pass has a portable version and, where the CPU has it, an AVX-512 one
+  // chosen at run time; both produce the same packed arrays, and the kernel pass keeps kLanes
+  // explicit partial sums combined in a fixed order, without contracted multiply-adds, so the
+  // result is bit-identical whichever version runs and however many threads there are.
+  static constexpr Index kLanes = 8;
+
+  template <class Kernel>
+  void values_at_point(const Kernel& kernel, const Job& job, const Point& y, double search_radius,
+                       double inverse_h, double norm, double cut2, detail::Accumulator<D>& acc,
+                       Candidates& cand) const {
+    // The candidates: the ranges of the sorted particles near the query's cell, found once and
+    // shared by the queries of the cell (a function of the cell and the radius only, so the
+    // result does not depend on which query found them); for a point outside the grid, the
+    // ranges near the point itself.
+    std::array<Index, D> cell{};
+    Point lo, hi;
+    const bool in_grid = search_.query_cell(y, cell, lo, hi);
+    PairPass pass{};
+    pass.y = &y;
+    pass.cut2 = cut2;
+    pass.cand = &cand;
+    for (int a = 0; a < D; ++a) pass.x[a] = search_.coordinate(a);
+    pass.weight = job.weight;
+    pass.field = job.weighted;
+    pass.field_stride = job.nf;
+    Index total = 0;
+    if (in_grid) {
+      if (!(cand.reusable && cand.cell == cell && cand.radius == search_radius)) {
+        Index rows = 0, count = 0;
+        auto record = [&](Index begin, Index end, const Point& shift) {
+          if (rows == Index(cand.row_begin.size())) cand.grow_rows(rows + 1);
+          cand.row_begin[rows] = begin;
+          cand.row_end[rows] = end;
+          for (int a = 0; a < D; ++a) cand.row_shift[rows * D + a] = shift[a];
+          ++rows;
+          count += end - begin;
+        };
+        cand.reusable = false;  // until the walk has completed
+        if (!search_.for_each_range_near(lo, hi, search_radius, record))
+          search_.for_each_candidate_range(lo, hi, search_radius, record);
+        cand.rows = rows;
+        cand.size = count;
+        cand.reusable = true;
+        cand.cell = cell;
+        cand.radius = search_radius;
+      }
+      pass.rows = cand.rows;
+      total = cand.size;
+    } else {
+      cand.reusable = false;
+      Index rows = 0;
+      auto visit = [&](Index begin, Index end, const Point& shift) {
+        if (rows == Index(cand.row_begin.size())) cand.grow_rows(rows + 1);
+        cand.row_begin[rows] = begin;
+        cand.row_end[rows] = end;
+        for (int a = 0; a < D; ++a) cand.row_shift[rows * D + a] = shift[a];
+        ++rows;
+        total += end - begin;
+      };
+      search_.for_each_candidate_range(y, y, search_radius, visit);
+      pass.rows = rows;
+    }
+    if (total + kLanes > Index(cand.selected.size())) cand.grow_selection(total + kLanes);
+    Index k;
+#ifdef SPHCORE_X86_DISPATCH
+    if (detail::has_avx512()) {
+      k = compact_pairs_avx512(pass);
+    } else
+#endif
+    {
+      k = compact_pairs(pass);
+    }
+    const Index nf = job.nf;
+    double* const r2s = cand.scratch.data();
+    double* const pw = cand.packed_weight.data();
+    double* const pa = cand.packed_field.data();
+    Index* const inside = cand.selected.data();
+    // Pad to whole lane groups with pairs outside the support (f = 0 there, and x + 0 = x).
+    const Index padded = (k + kLanes - 1) / kLanes * kLanes;
+    const double outside = 4 * cut2 + 1;
+    for (Index u = k; u < padded; ++u) {
+      r2s[u] = outside;
+      pw[u] = 0;
+      pa[u] = 0;
+      inside[u] = k > 0 ? inside[0] : 0;
+    }
+    double c = 0, s0 = 0, a0 = 0;
+#ifdef SPHCORE_X86_DISPATCH
+    if (detail::has_avx512()) {
+      kernel_sums_avx512(kernel, r2s, pw, pa, cand.kernel_values.data(), padded, inverse_h, c, s0, a0);
+    } else
+#endif
+    {
+      kernel_sums(kernel, r2s, pw, pa, cand.kernel_values.data(), padded, inverse_h, c, s0, a0);
+    }
+    acc.count = static_cast<std::int64_t>(c);
+    acc.s0 = s0 * norm;
+    acc.a0[0] = a0 * norm;
+    const double* w = cand.kernel_values.data();
+    for (Index f = 1; f < nf; ++f) {
+      double sum[kLanes] = {};
+      for (Index u = 0; u < padded; u += kLanes)
+        for (Index l = 0; l < kLanes; ++l) sum[l] += job.weighted[inside[u + l] * nf + f] * w[u + l];
+      acc.a0[f] = combine(sum) * norm;
+    }
+  }
+
+  // The source of a pair pass: rows [row_begin, row_end) of the arrays x, weight and field
+  // (field 0 at field[t * field_stride]), each row with its periodic shift.
+  struct PairPass {
+    const Point* y = nullptr;
+    double cut2 = 0;
+    Index rows = 0;
+    Candidates* cand = nullptr;
+    const double* x[D] = {};
+    const double* weight = nullptr;
+    const double* field = nullptr;
+    Index field_stride = 1;
+  };
+
+  // The portable pair pass; returns the number of pairs inside the support.
+  Index compact_pairs(const PairPass& p) const {
+    const Candidates& cand = *p.cand;
+    double* const r2s = p.cand->scratch.data();
+    double* const pw = p.cand->packed_weight.data();
+    double* const pa = p.cand->packed_field.data();
+    Index* const inside = p.cand->selected.data();
+    const double* const weight = p.weight;
+    const double* const field = p.field;
+    const Index stride = p.field_stride;
+    const double bound = p.cut2;
+    const double* x[D];
+    for (int a = 0; a < D; ++a) x[a] = p.x[a];
+    Index k = 0;
+    for (Index r = 0; r < p.rows; ++r) {
+      const Index begin = cand.row_begin[r], end = cand.row_end[r];
+      double ys[D];
+      for (int a = 0; a < D; ++a) ys[a] = (*p.y)[a] - cand.row_shift[r * D + a];
+      for (Index s = begin; s < end; ++s) {
+        double r2 = 0;
+        for (int a = 0; a < D; ++a) r2 += (ys[a] - x[a][s]) * (ys[a] - x[a][s]);
+        r2s[k] = r2;
+        pw[k] = weight[s];
+        pa[k] = field[s * stride];
+        inside[k] = s;
+        k += r2 <= bound ? 1 : 0;
+      }
+    }
+    return k;
+  }
+
+#ifdef SPHCORE_X86_DISPATCH
+  // The same pass, eight candidates at a time, compacted in registers. r^2 is summed in the
+  // portable order ((d0 d0 + d1 d1) + d2 d2), without fused multiply-adds.
+  SPHCORE_TARGET_AVX512 Index compact_pairs_avx512(const PairPass& p) const {
+    const Candidates& cand = *p.cand;
+    double* const r2s = p.cand->scratch.data();
+    double* const pw = p.cand->packed_weight.data();
+    double* const pa = p.cand->packed_field.data();
+    Index* const inside = p.cand->selected.data();
+    const double* const weight = p.weight;
+    const double* const field = p.field;
+    const Index stride = p.field_stride;
+    const double* x[D];
+    for (int a = 0; a < D; ++a) x[a] = p.x[a];
+    const __m512d bound = _mm512_set1_pd(p.cut2);
+    const __m512i iota = _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0);
+    Index k = 0;
+    for (Index r = 0; r < p.rows; ++r) {
+      const Index begin = cand.row_begin[r], end = cand.row_end[r];
+      __m512d yv[D];
+      for (int a = 0; a < D; ++a) yv[a] = _mm512_set1_pd((*p.y)[a] - cand.row_shift[r * D + a]);
+      for (Index s = begin; s < end; s += 8) {
+        const Index left = end - s;
+        const __mmask8 live = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+        __m512d d = _mm512_sub_pd(yv[0], _mm512_maskz_loadu_pd(live, x[0] + s));
+        __m512d r2 = _mm512_mul_pd(d, d);
+        for (int a = 1; a < D; ++a) {
+          d = _mm512_sub_pd(yv[a], _mm512_maskz_loadu_pd(live, x[a] + s));
+          r2 = _mm512_add_pd(r2, _mm512_mul_pd(d, d));
+        }
+        const __mmask8 in = _mm512_mask_cmp_pd_mask(live, r2, bound, _CMP_LE_OQ);
+        // Compress in registers, then plain stores (there is room for kLanes past the last pair).
+        _mm512_storeu_pd(r2s + k, _mm512_maskz_compress_pd(in, r2));
+        _mm512_storeu_pd(pw + k, _mm512_maskz_compress_pd(in, _mm512_maskz_loadu_pd(live, weight + s)));
+        if (stride == 1)
+          _mm512_storeu_pd(pa + k, _mm512_maskz_compress_pd(in, _mm512_maskz_loadu_pd(live, field + s)));
+        _mm512_storeu_si512(inside + k, _mm512_maskz_compress_epi64(in, _mm512_add_epi64(_mm512_set1_epi64(s), iota)));
+        k += __builtin_popcount(unsigned(in));
+      }
+    }
+    if (stride != 1)
+      for (Index u = 0; u < k; ++u) pa[u] = field[inside[u] * stride];
+    return k;
+  }
+#endif
+
+  // Kernel values and the sums of count, V_j W and V_j A_j W over `padded` (a multiple of
+  // kLanes) packed pairs, norm not applied.
+  template <class Kernel>
+  SPHCORE_ALWAYS_INLINE static void kernel_sums_body(const Kernel& kernel, const double* r2s, const double* pw,
+                                                     const double* pa, double* w, Index padded, double inverse_h,
+                                                     double& count, double& s0, double& a0) {
+    constexpr double R = double(Kernel::radius());
+    double c[kLanes] = {}, sv[kLanes] = {}, sa[kLanes] = {};
+    for (Index u = 0; u < padded; u += kLanes) {
+      // Lane-wise updates (no reduction inside a group), so this vectorises at any width.
+      SPHCORE_SIMD
+      for (Index l = 0; l < kLanes; ++l) {
+        const double q = std::sqrt(r2s[u + l]) * inverse_h;
+        const double f = detail::pair_kernel<D>(kernel, q);
+        c[l] += q <= R ? 1.0 : 0.0;
+        sv[l] += pw[u + l] * f;
+        sa[l] += pa[u + l] * f;
+        w[u + l] = f;
+      }
+    }
+    count = combine(c);
+    s0 = combine(sv);
+    a0 = combine(sa);
+  }
+  template <class Kernel>
+  static void kernel_sums(const Kernel& kernel, const double* r2s, const double* pw, const double* pa, double* w,
+                          Index padded, double inverse_h, double& count, double& s0, double& a0) {
+    kernel_sums_body(kernel, r2s, pw, pa, w, padded, inverse_h, count, s0, a0);
+  }
+
+#ifdef SPHCORE_X86_DISPATCH
+  template <class Kernel>
+  SPHCORE_TARGET_AVX512 static void kernel_sums_avx512(const Kernel& kernel, const double* r2s, const double* pw,
+                                                       const double* pa, double* w, Index padded, double inverse_h,
+                                                       double& count, double& s0, double& a0) {
+    kernel_sums_body(kernel, r2s, pw, pa, w, padded, inverse_h, count, s0, a0);
+  }
+#endif
+
+  static double combine(const double (&p)[kLanes]) {
+    return ((p[0] + p[4]) + (p[2] + p[6])) + ((p[1] + p[5]) + (p[3] + p[7]));
   }
 
   // Accumulates the moments of query i.
@@ -613,6 +933,11 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       search_radius = R * 0.5 * (hq + h_max_);
     }
     constexpr bool per_particle = Mode != SmoothingMode::query;
+
+    if constexpr (Mo == Moments::values && Mode == SmoothingMode::query) {
+      values_at_point(kernel, job, y, search_radius, query_inverse_h, query_norm, cut2, acc, cand);
+      return;
+    }
 
     // The candidates: those of the query's cell (shared with the other queries of the cell), or
     // for a point outside the grid its own.

@@ -20,6 +20,9 @@
 //   template <class Visitor>                       // visitor(begin, end, shift)
 //   void for_each_candidate_range(const Vector<double, D>& lo, const Vector<double, D>& hi,
 //                                 double radius, Visitor&&) const;
+//   template <class Visitor>                       // the same, or false (nothing
+//   bool for_each_range_near(const Vector<double, D>& lo, const Vector<double, D>& hi, double radius,
+//                            Visitor&&) const;     // visited) to fall back to the general walk
 // Every particle with an image x_j + shift within `radius` of the box [lo, hi] (a point when
 // lo == hi) is in a visited range together with that shift (whole periods, zero on open axes);
 // ranges may also hold particles farther away, which the caller rejects by distance.
@@ -151,6 +154,50 @@ class CellGrid {
     return true;
   }
 
+  /// The same contract as for_each_candidate_range, faster for small radii and boxes: the
+  /// squared distances from [lo, hi] to the neighbouring cell slabs of each axis are computed
+  /// once, so a cell row costs a few comparisons. Returns false, having visited nothing, when it
+  /// does not apply (a periodic axis, or a box and radius spanning more than kNearCells cells on
+  /// either side of the cell of lo); the caller then uses for_each_candidate_range.
+  static constexpr int kNearCells = 6;
+
+  template <class Visitor>
+  bool for_each_range_near(const Point& lo, const Point& hi, double radius, Visitor&& visitor) const {
+    constexpr int W = 2 * kNearCells + 1;
+    if (order_.empty()) return true;
+    const double reach = radius * (1.0 + 1e-12) + 1e-300;
+    const double reach2 = reach * reach;
+    // d2[a][o]: squared distance from [lo[a], hi[a]] to the slab of cell centre[a] + o -
+    // kNearCells, for the offsets o in [from[a], to[a]] of the cells that exist and may be in reach.
+    double d2[D][W];
+    Index centre[D];
+    int from[D], to[D];
+    for (int a = 0; a < D; ++a) {
+      if (box_.periodic(a)) return false;
+      const double k = reach * inverse_edge_[a];
+      const double ulo = (lo[a] - origin_[a]) * inverse_edge_[a], uhi = (hi[a] - origin_[a]) * inverse_edge_[a];
+      if (!(k < double(kNearCells)) || !(std::abs(ulo) < 1e15) || !(std::abs(uhi) < 1e15) || !(uhi >= ulo))
+        return false;
+      const Index c = detail_floor(ulo);
+      centre[a] = c;
+      const Index first = std::max<Index>(detail_floor(ulo - k), 0) - c;
+      const Index last = std::min<Index>(detail_floor(uhi + k), cells_[a] - 1) - c;
+      if (first > last) return true;
+      if (first < -kNearCells || last > kNearCells) return false;
+      from[a] = static_cast<int>(first) + kNearCells;
+      to[a] = static_cast<int>(last) + kNearCells;
+      for (int o = from[a]; o <= to[a]; ++o) {
+        const double cell_lo = origin_[a] + double(c + o - kNearCells) * edge_[a];
+        const double cell_hi = cell_lo + edge_[a];
+        const double d = hi[a] < cell_lo ? cell_lo - hi[a] : (lo[a] > cell_hi ? lo[a] - cell_hi : 0.0);
+        d2[a][o] = d * d;
+      }
+    }
+    const Point shift = Point::Zero();
+    near_rows<D - 1>(d2, centre, from, to, reach2, Index(0), 0.0, shift, visitor);
+    return true;
+  }
+
   /// Calls visitor(begin, end, shift) for contiguous ranges [begin, end) of sorted particles that
   /// hold every particle whose image x_j + shift lies within `radius` of the box [lo, hi]; the
   /// shift is a whole number of periods on periodic axes, so y - (x_j + shift) is the
@@ -188,6 +235,10 @@ class CellGrid {
     const double bound = 4.0e15;
     return static_cast<Index>(std::max(-bound, std::min(bound, c)));
   }
+  static Index detail_floor(double u) {  // floor for |u| < 2^62, without a library call
+    const Index i = static_cast<Index>(u);
+    return i - (u < double(i) ? 1 : 0);
+  }
   Index clamp_cell(int axis, Index c) const { return std::max<Index>(0, std::min<Index>(c, cells_[axis] - 1)); }
   Index wrap(int axis, Index c) const {
     const Index n = cells_[axis];
@@ -205,6 +256,33 @@ class CellGrid {
     const double cell_hi = cell_lo + edge_[axis];
     const double d = hi < cell_lo ? cell_lo - hi : (lo > cell_hi ? lo - cell_hi : 0.0);
     return d * d;
+  }
+
+  template <int Axis, class Visitor>
+  void near_rows(const double (&d2)[D][2 * kNearCells + 1], const Index (&centre)[D], const int (&from)[D],
+                 const int (&to)[D],
+                 double reach2, Index base, double used, const Point& shift, Visitor& visitor) const {
+    if constexpr (Axis == 0) {
+      // The cells of the row within reach are one run of offsets (d2 falls, then rises).
+      int first = 2 * kNearCells + 1, last = -1;
+      for (int o = from[0]; o <= to[0]; ++o) {
+        const bool ok = used + d2[0][o] <= reach2;
+        first = ok && o < first ? o : first;
+        last = ok ? o : last;
+      }
+      if (first > last) return;
+      const Index c0 = centre[0] + first - kNearCells, c1 = centre[0] + last - kNearCells;
+      const Index begin = cell_start_[static_cast<std::size_t>(base + c0)];
+      const Index end = cell_start_[static_cast<std::size_t>(base + c1 + 1)];
+      if (begin < end) visitor(begin, end, shift);
+    } else {
+      for (int o = from[Axis]; o <= to[Axis]; ++o) {
+        const double spent = used + d2[Axis][o];
+        if (!(spent <= reach2)) continue;
+        const Index cell = centre[Axis] + o - kNearCells;
+        near_rows<Axis - 1>(d2, centre, from, to, reach2, base + cell * stride_[Axis], spent, shift, visitor);
+      }
+    }
   }
 
   // Recurses from the slowest axis down to x; `base` is the linear index of the cell row so far
