@@ -545,7 +545,25 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         if (!error) error = std::current_exception();
       }
       Candidates candidates;
-      if (!buffer.empty()) {
+      if constexpr (Mo == detail::Moments::values && Mode == SmoothingMode::query) {
+        if (!buffer.empty()) {
+          detail::Accumulator<D> acc(buffer.data(), job.nf);
+          // Blocks of kValuesBlock queries (fixed by `first`, not by the threads); within a block,
+          // up to kGroup consecutive queries with the same cell and radius share one pass over the
+          // cell's rows. Each query's packed pairs, and so its result, do not depend on the grouping.
+          const Index block = kValuesBlock, blocks = (last - first + block - 1) / block;
+SPHCORE_OMP(for schedule(dynamic, 1))
+          for (Index blk = 0; blk < blocks; ++blk) {
+            try {
+              const Index b = first + blk * block;
+              this->values_block(kernel, job, query_order, b, std::min(last, b + block), acc, candidates);
+            } catch (...) {
+SPHCORE_OMP(critical(sphcore_interpolate_error))
+              if (!error) error = std::current_exception();
+            }
+          }
+        }
+      } else if (!buffer.empty()) {
         detail::Accumulator<D> acc(buffer.data(), job.nf);
 SPHCORE_OMP(for schedule(dynamic, 64))
         for (Index t = first; t < last; ++t) {
@@ -675,6 +693,152 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   // explicit partial sums combined in a fixed order, without contracted multiply-adds, so the
   // result is bit-identical whichever version runs and however many threads there are.
   static constexpr Index kLanes = 8;
+  static constexpr Index kValuesBlock = 64;
+
+  // The source of a pair pass: rows [row_begin, row_end) of the arrays x, weight and field
+  // (field 0 at field[t * field_stride]), each row with its periodic shift.
+  struct PairPass {
+    const Point* y = nullptr;
+    double cut2 = 0;
+    Index rows = 0;
+    Candidates* cand = nullptr;
+    const double* x[D] = {};
+    const double* weight = nullptr;
+    const double* field = nullptr;
+    Index field_stride = 1;
+    Index offset = 0;  // where the packed pairs go in the candidate buffers
+  };
+
+  static constexpr int kGroup = 8;
+
+  // The smoothing-length constants of query i (query mode).
+  template <class Kernel>
+  static void query_constants(const Kernel& kernel, const Job& job, Index i, double& radius, double& inverse_h,
+                              double& norm, double& cut2) {
+    constexpr double R = double(Kernel::radius());
+    const double hq = job.h_query.size() == 1 ? job.h_query(0) : job.h_query(i);
+    radius = R * hq;
+    inverse_h = 1.0 / hq;
+    norm = kernel.sigma(D) * detail::inverse_power<D>(hq);
+    cut2 = radius * radius * (1 + 1e-12);
+  }
+
+  // The queries query_order[b .. e) of the values path, outputs written.
+  template <class Kernel>
+  void values_block(const Kernel& kernel, const Job& job, const Index* query_order, Index b, Index e,
+                    detail::Accumulator<D>& acc, Candidates& cand) const {
+    Index t = b;
+    while (t < e) {
+      Index ids[kGroup];
+      Point ys[kGroup];
+      double inverse_h[kGroup], norm[kGroup], cut2[kGroup];
+      double radius;
+      ids[0] = query_order[t];
+      ys[0] = job.at.row(ids[0]).transpose();
+      query_constants(kernel, job, ids[0], radius, inverse_h[0], norm[0], cut2[0]);
+      std::array<Index, D> cell{};
+      Point lo, hi;
+      const bool in_grid = search_.query_cell(ys[0], cell, lo, hi);
+      int count = 1;
+      if (in_grid) {
+        while (count < kGroup && t + count < e) {
+          const Index i = query_order[t + count];
+          const Point y = job.at.row(i).transpose();
+          double r, ih, nm, c2;
+          query_constants(kernel, job, i, r, ih, nm, c2);
+          std::array<Index, D> other{};
+          Point olo, ohi;
+          if (!(r == radius && search_.query_cell(y, other, olo, ohi) && other == cell)) break;
+          ids[count] = i;
+          ys[count] = y;
+          inverse_h[count] = ih;
+          norm[count] = nm;
+          cut2[count] = c2;
+          ++count;
+        }
+      }
+#if defined(__GNUC__)
+      // Queries are visited in spatial order, not in memory order: fetch ahead.
+      for (Index a = t + count; a < std::min(e, t + count + 8); ++a) {
+        const Index ahead = query_order[a];
+        __builtin_prefetch(job.at.data() + ahead * job.at.rowStride());
+        if (job.out.values) __builtin_prefetch(job.out.values + ahead * job.nf, 1);
+      }
+#endif
+      if (count == 1) {
+        acc.reset(job.nf, detail::Moments::values);
+        values_at_point(kernel, job, ys[0], radius, inverse_h[0], norm[0], cut2[0], acc, cand);
+        finish<detail::Moments::values>(job, ids[0], acc);
+      } else {
+        cache_rows(cand, cell, lo, hi, radius);
+        const Index slot = (cand.size + 2 * kLanes) / kLanes * kLanes;
+        if (count * slot > Index(cand.selected.size())) cand.grow_selection(count * slot);
+        PairPass pass = pair_pass(job, cand);
+        pass.rows = cand.rows;
+        Index k[kGroup] = {};
+#ifdef SPHCORE_X86_DISPATCH
+        if (detail::has_avx512()) {
+          switch (count) {
+            case 2: compact_group_avx512<2>(pass, ys, cut2, slot, k); break;
+            case 3: compact_group_avx512<3>(pass, ys, cut2, slot, k); break;
+            case 4: compact_group_avx512<4>(pass, ys, cut2, slot, k); break;
+            case 5: compact_group_avx512<5>(pass, ys, cut2, slot, k); break;
+            case 6: compact_group_avx512<6>(pass, ys, cut2, slot, k); break;
+            case 7: compact_group_avx512<7>(pass, ys, cut2, slot, k); break;
+            default: compact_group_avx512<8>(pass, ys, cut2, slot, k); break;
+          }
+        } else
+#endif
+        {
+          for (int q = 0; q < count; ++q) {
+            pass.y = &ys[q];
+            pass.cut2 = cut2[q];
+            pass.offset = q * slot;
+            k[q] = compact_pairs(pass);
+          }
+        }
+        for (int q = 0; q < count; ++q) {
+          acc.reset(job.nf, detail::Moments::values);
+          values_from_pairs(kernel, job, k[q], q * slot, inverse_h[q], norm[q], cut2[q], acc, cand);
+          finish<detail::Moments::values>(job, ids[q], acc);
+        }
+      }
+      t += count;
+    }
+  }
+
+  // The rows near the box of a cell (the cached ones when the cell and radius are those cached).
+  void cache_rows(Candidates& cand, const std::array<Index, D>& cell, const Point& lo, const Point& hi,
+                  double search_radius) const {
+    if (cand.reusable && cand.cell == cell && cand.radius == search_radius) return;
+    Index rows = 0, count = 0;
+    auto record = [&](Index begin, Index end, const Point& shift) {
+      if (rows == Index(cand.row_begin.size())) cand.grow_rows(rows + 1);
+      cand.row_begin[rows] = begin;
+      cand.row_end[rows] = end;
+      for (int a = 0; a < D; ++a) cand.row_shift[rows * D + a] = shift[a];
+      ++rows;
+      count += end - begin;
+    };
+    cand.reusable = false;  // until the walk has completed
+    if (!search_.for_each_range_near(lo, hi, search_radius, record))
+      search_.for_each_candidate_range(lo, hi, search_radius, record);
+    cand.rows = rows;
+    cand.size = count;
+    cand.reusable = true;
+    cand.cell = cell;
+    cand.radius = search_radius;
+  }
+
+  PairPass pair_pass(const Job& job, Candidates& cand) const {
+    PairPass pass{};
+    pass.cand = &cand;
+    for (int a = 0; a < D; ++a) pass.x[a] = search_.coordinate(a);
+    pass.weight = job.weight;
+    pass.field = job.weighted;
+    pass.field_stride = job.nf;
+    return pass;
+  }
 
   template <class Kernel>
   void values_at_point(const Kernel& kernel, const Job& job, const Point& y, double search_radius,
@@ -687,35 +851,12 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     std::array<Index, D> cell{};
     Point lo, hi;
     const bool in_grid = search_.query_cell(y, cell, lo, hi);
-    PairPass pass{};
+    PairPass pass = pair_pass(job, cand);
     pass.y = &y;
     pass.cut2 = cut2;
-    pass.cand = &cand;
-    for (int a = 0; a < D; ++a) pass.x[a] = search_.coordinate(a);
-    pass.weight = job.weight;
-    pass.field = job.weighted;
-    pass.field_stride = job.nf;
     Index total = 0;
     if (in_grid) {
-      if (!(cand.reusable && cand.cell == cell && cand.radius == search_radius)) {
-        Index rows = 0, count = 0;
-        auto record = [&](Index begin, Index end, const Point& shift) {
-          if (rows == Index(cand.row_begin.size())) cand.grow_rows(rows + 1);
-          cand.row_begin[rows] = begin;
-          cand.row_end[rows] = end;
-          for (int a = 0; a < D; ++a) cand.row_shift[rows * D + a] = shift[a];
-          ++rows;
-          count += end - begin;
-        };
-        cand.reusable = false;  // until the walk has completed
-        if (!search_.for_each_range_near(lo, hi, search_radius, record))
-          search_.for_each_candidate_range(lo, hi, search_radius, record);
-        cand.rows = rows;
-        cand.size = count;
-        cand.reusable = true;
-        cand.cell = cell;
-        cand.radius = search_radius;
-      }
+      cache_rows(cand, cell, lo, hi, search_radius);
       pass.rows = cand.rows;
       total = cand.size;
     } else {
@@ -732,7 +873,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       search_.for_each_candidate_range(y, y, search_radius, visit);
       pass.rows = rows;
     }
-    if (total + kLanes > Index(cand.selected.size())) cand.grow_selection(total + kLanes);
+    if (total + 2 * kLanes > Index(cand.selected.size())) cand.grow_selection(total + 2 * kLanes);
     Index k;
 #ifdef SPHCORE_X86_DISPATCH
     if (detail::has_avx512()) {
@@ -742,11 +883,19 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     {
       k = compact_pairs(pass);
     }
+    values_from_pairs(kernel, job, k, 0, inverse_h, norm, cut2, acc, cand);
+  }
+
+  // The kernel and the sums over the k packed pairs at `offset` in the candidate buffers.
+  template <class Kernel>
+  void values_from_pairs(const Kernel& kernel, const Job& job, Index k, Index offset, double inverse_h, double norm,
+                         double cut2, detail::Accumulator<D>& acc, Candidates& cand) const {
     const Index nf = job.nf;
-    double* const r2s = cand.scratch.data();
-    double* const pw = cand.packed_weight.data();
-    double* const pa = cand.packed_field.data();
-    Index* const inside = cand.selected.data();
+    double* const r2s = cand.scratch.data() + offset;
+    double* const pw = cand.packed_weight.data() + offset;
+    double* const pa = cand.packed_field.data() + offset;
+    Index* const inside = cand.selected.data() + offset;
+    double* const w = cand.kernel_values.data() + offset;
     // Pad to whole lane groups with pairs outside the support (f = 0 there, and x + 0 = x).
     const Index padded = (k + kLanes - 1) / kLanes * kLanes;
     const double outside = 4 * cut2 + 1;
@@ -759,16 +908,15 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     double c = 0, s0 = 0, a0 = 0;
 #ifdef SPHCORE_X86_DISPATCH
     if (detail::has_avx512()) {
-      kernel_sums_avx512(kernel, r2s, pw, pa, cand.kernel_values.data(), padded, inverse_h, c, s0, a0);
+      kernel_sums_avx512(kernel, r2s, pw, pa, w, padded, inverse_h, c, s0, a0);
     } else
 #endif
     {
-      kernel_sums(kernel, r2s, pw, pa, cand.kernel_values.data(), padded, inverse_h, c, s0, a0);
+      kernel_sums(kernel, r2s, pw, pa, w, padded, inverse_h, c, s0, a0);
     }
     acc.count = static_cast<std::int64_t>(c);
     acc.s0 = s0 * norm;
     acc.a0[0] = a0 * norm;
-    const double* w = cand.kernel_values.data();
     for (Index f = 1; f < nf; ++f) {
       double sum[kLanes] = {};
       for (Index u = 0; u < padded; u += kLanes)
@@ -777,26 +925,13 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     }
   }
 
-  // The source of a pair pass: rows [row_begin, row_end) of the arrays x, weight and field
-  // (field 0 at field[t * field_stride]), each row with its periodic shift.
-  struct PairPass {
-    const Point* y = nullptr;
-    double cut2 = 0;
-    Index rows = 0;
-    Candidates* cand = nullptr;
-    const double* x[D] = {};
-    const double* weight = nullptr;
-    const double* field = nullptr;
-    Index field_stride = 1;
-  };
-
   // The portable pair pass; returns the number of pairs inside the support.
   Index compact_pairs(const PairPass& p) const {
     const Candidates& cand = *p.cand;
-    double* const r2s = p.cand->scratch.data();
-    double* const pw = p.cand->packed_weight.data();
-    double* const pa = p.cand->packed_field.data();
-    Index* const inside = p.cand->selected.data();
+    double* const r2s = p.cand->scratch.data() + p.offset;
+    double* const pw = p.cand->packed_weight.data() + p.offset;
+    double* const pa = p.cand->packed_field.data() + p.offset;
+    Index* const inside = p.cand->selected.data() + p.offset;
     const double* const weight = p.weight;
     const double* const field = p.field;
     const Index stride = p.field_stride;
@@ -826,10 +961,10 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   // portable order ((d0 d0 + d1 d1) + d2 d2), without fused multiply-adds.
   SPHCORE_TARGET_AVX512 Index compact_pairs_avx512(const PairPass& p) const {
     const Candidates& cand = *p.cand;
-    double* const r2s = p.cand->scratch.data();
-    double* const pw = p.cand->packed_weight.data();
-    double* const pa = p.cand->packed_field.data();
-    Index* const inside = p.cand->selected.data();
+    double* const r2s = p.cand->scratch.data() + p.offset;
+    double* const pw = p.cand->packed_weight.data() + p.offset;
+    double* const pa = p.cand->packed_field.data() + p.offset;
+    Index* const inside = p.cand->selected.data() + p.offset;
     const double* const weight = p.weight;
     const double* const field = p.field;
     const Index stride = p.field_stride;
@@ -857,13 +992,77 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         _mm512_storeu_pd(pw + k, _mm512_maskz_compress_pd(in, _mm512_maskz_loadu_pd(live, weight + s)));
         if (stride == 1)
           _mm512_storeu_pd(pa + k, _mm512_maskz_compress_pd(in, _mm512_maskz_loadu_pd(live, field + s)));
-        _mm512_storeu_si512(inside + k, _mm512_maskz_compress_epi64(in, _mm512_add_epi64(_mm512_set1_epi64(s), iota)));
+        if (stride != 1)
+          _mm512_storeu_si512(inside + k,
+                              _mm512_maskz_compress_epi64(in, _mm512_add_epi64(_mm512_set1_epi64(s), iota)));
         k += __builtin_popcount(unsigned(in));
       }
     }
     if (stride != 1)
       for (Index u = 0; u < k; ++u) pa[u] = field[inside[u] * stride];
     return k;
+  }
+
+  // The same pass for G queries of one cell at once: each candidate group is loaded once and
+  // compacted for every query into its own slot (query q at offset q * slot). Each query's packed
+  // pairs are exactly those compact_pairs_avx512 gives it alone.
+  template <int G>
+  SPHCORE_TARGET_AVX512 void compact_group_avx512(const PairPass& p, const Point* ys, const double* cut2, Index slot,
+                                                  Index* count) const {
+    const Candidates& cand = *p.cand;
+    double* const r2s = p.cand->scratch.data();
+    double* const pw = p.cand->packed_weight.data();
+    double* const pa = p.cand->packed_field.data();
+    Index* const inside = p.cand->selected.data();
+    const double* const weight = p.weight;
+    const double* const field = p.field;
+    const Index stride = p.field_stride;
+    const double* x[D];
+    for (int a = 0; a < D; ++a) x[a] = p.x[a];
+    __m512d bound[G];
+    Index k[G];
+    for (int q = 0; q < G; ++q) {
+      bound[q] = _mm512_set1_pd(cut2[q]);
+      k[q] = q * slot;
+    }
+    const __m512i iota = _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0);
+    for (Index r = 0; r < p.rows; ++r) {
+      const Index begin = cand.row_begin[r], end = cand.row_end[r];
+      __m512d yv[G][D];
+      for (int q = 0; q < G; ++q)
+        for (int a = 0; a < D; ++a) yv[q][a] = _mm512_set1_pd(ys[q][a] - cand.row_shift[r * D + a]);
+      for (Index s = begin; s < end; s += 8) {
+        const Index left = end - s;
+        const __mmask8 live = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+        __m512d xv[D];
+        for (int a = 0; a < D; ++a) xv[a] = _mm512_maskz_loadu_pd(live, x[a] + s);
+        const __m512d wv = _mm512_maskz_loadu_pd(live, weight + s);
+        const __m512d fv = stride == 1 ? _mm512_maskz_loadu_pd(live, field + s) : _mm512_setzero_pd();
+        const __m512i sv = _mm512_add_epi64(_mm512_set1_epi64(s), iota);
+        for (int q = 0; q < G; ++q) {
+          __m512d d = _mm512_sub_pd(yv[q][0], xv[0]);
+          __m512d r2 = _mm512_mul_pd(d, d);
+          for (int a = 1; a < D; ++a) {
+            d = _mm512_sub_pd(yv[q][a], xv[a]);
+            r2 = _mm512_add_pd(r2, _mm512_mul_pd(d, d));
+          }
+          const __mmask8 in = _mm512_mask_cmp_pd_mask(live, r2, bound[q], _CMP_LE_OQ);
+          _mm512_storeu_pd(r2s + k[q], _mm512_maskz_compress_pd(in, r2));
+          _mm512_storeu_pd(pw + k[q], _mm512_maskz_compress_pd(in, wv));
+          if (stride == 1) {
+            _mm512_storeu_pd(pa + k[q], _mm512_maskz_compress_pd(in, fv));
+          } else {
+            _mm512_storeu_si512(inside + k[q], _mm512_maskz_compress_epi64(in, sv));
+          }
+          k[q] += __builtin_popcount(unsigned(in));
+        }
+      }
+    }
+    for (int q = 0; q < G; ++q) {
+      count[q] = k[q] - q * slot;
+      if (stride != 1)
+        for (Index u = q * slot; u < k[q]; ++u) pa[u] = field[inside[u] * stride];
+    }
   }
 #endif
 
