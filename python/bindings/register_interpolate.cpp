@@ -119,31 +119,12 @@ class PyNeighbourSum {
     const ColumnMap volume_map(volumes.data(), n_);
     const ColumnMap hq_map(h_query.data(), h_query.shape(0));
     const double* points = at.data();
-    bool completed = true;
-    {
-      // Safe: the engine reads and writes only buffers owned by arrays held in this frame; the
-      // stop check re-acquires the GIL before touching the interpreter.
-      py::gil_scoped_release release;
-      auto should_stop = []() {
-        py::gil_scoped_acquire acquire;
-        return PyErr_CheckSignals() != 0;
-      };
-      std::visit(
-          [&](const auto& engine) {
-            using Engine = std::decay_t<decltype(engine)>;
-            if constexpr (!std::is_same_v<Engine, std::monostate>) {
-              constexpr int D = Engine::Point::RowsAtCompileTime;
-              const PointsMap<D> at_map(points, m, D);
-              std::visit(
-                  [&](const auto& k) {
-                    completed = engine.evaluate(k, field_map, volume_map, at_map, hq_map, request, out, should_stop);
-                  },
-                  kernel_);
-            }
-          },
-          engine_);
-    }
-    if (!completed) throw py::error_already_set();  // the KeyboardInterrupt set by PyErr_CheckSignals
+    run_interruptibly([&](const auto& engine, const auto& kernel, auto should_stop) {
+      using Engine = std::decay_t<decltype(engine)>;
+      constexpr int D = Engine::Point::RowsAtCompileTime;
+      const PointsMap<D> at_map(points, m, D);
+      return engine.evaluate(kernel, field_map, volume_map, at_map, hq_map, request, out, should_stop);
+    });
     auto maybe = [](auto& a) -> py::object { return a ? py::object(*a) : py::object(py::none()); };
     return py::make_tuple(maybe(values), maybe(gradients), maybe(neighbours), maybe(kernel_sum), maybe(condition));
   }
@@ -169,10 +150,31 @@ class PyNeighbourSum {
     const double* l = lo.data();
     const double* sp = spacing.data();
     const std::int64_t* sh = shape.data();
+    run_interruptibly([&](const auto& engine, const auto& kernel, auto should_stop) {
+      using Engine = std::decay_t<decltype(engine)>;
+      constexpr int D = Engine::Point::RowsAtCompileTime;
+      std::array<double, D> lo_a{}, spacing_a{};
+      std::array<Index, D> shape_a{};
+      for (int a = 0; a < D; ++a) {
+        lo_a[a] = l[a];
+        spacing_a[a] = sp[a];
+        shape_a[a] = sh[a];
+      }
+      return engine.scatter_to_grid(kernel, field_map, volume_map, lo_a, spacing_a, shape_a, normalize, threads, out,
+                                    should_stop);
+    });
+    return values;
+  }
+
+ private:
+  // Runs body(engine, kernel, should_stop) on the concrete engine and kernel types with the GIL
+  // released. Safe: the engine reads and writes only buffers owned by arrays held by the caller's
+  // frame; should_stop re-acquires the GIL before calling into the interpreter. A false return
+  // (stopped by a signal) becomes the KeyboardInterrupt that PyErr_CheckSignals set.
+  template <class Body>
+  void run_interruptibly(Body&& body) const {
     bool completed = true;
     {
-      // Safe: only buffers of arrays held by this frame are touched; the stop check re-acquires
-      // the GIL before calling into the interpreter.
       py::gil_scoped_release release;
       auto should_stop = []() {
         py::gil_scoped_acquire acquire;
@@ -180,31 +182,15 @@ class PyNeighbourSum {
       };
       std::visit(
           [&](const auto& engine) {
-            using Engine = std::decay_t<decltype(engine)>;
-            if constexpr (!std::is_same_v<Engine, std::monostate>) {
-              constexpr int D = Engine::Point::RowsAtCompileTime;
-              std::array<double, D> lo_a{}, spacing_a{};
-              std::array<Index, D> shape_a{};
-              for (int a = 0; a < D; ++a) {
-                lo_a[a] = l[a];
-                spacing_a[a] = sp[a];
-                shape_a[a] = sh[a];
-              }
-              std::visit(
-                  [&](const auto& k) {
-                    completed = engine.scatter_to_grid(k, field_map, volume_map, lo_a, spacing_a, shape_a, normalize,
-                                                       threads, out, should_stop);
-                  },
-                  kernel_);
+            if constexpr (!std::is_same_v<std::decay_t<decltype(engine)>, std::monostate>) {
+              std::visit([&](const auto& kernel) { completed = body(engine, kernel, should_stop); }, kernel_);
             }
           },
           engine_);
     }
     if (!completed) throw py::error_already_set();
-    return values;
   }
 
- private:
   sphcore::AnyKernel kernel_;
   int dim_ = 0;
   py::ssize_t n_ = 0;
