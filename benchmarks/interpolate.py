@@ -200,13 +200,17 @@ def run_case(n: int, grid: int, repeats: int, workers: int, skip_kdtree: bool) -
         return sphcore.interpolate(x, f, h, at, volumes=1.0 / n, workers=workers)
 
     t, mem, ref = measure(sphcore_run, repeats)
-    report(f"sphcore.interpolate (gather)", t, mem, ref, None)
+    report("sphcore.interpolate", t, mem, ref, None)
 
     bounds = [(0.0, 1.0)] * 3
-    t, mem, res = measure(
-        lambda: sphcore.to_grid(x, f, h, bounds, (grid,) * 3, volumes=1.0 / n, workers=workers).reshape(-1), repeats
-    )
-    report(f"sphcore.to_grid (scatter)", t, mem, res, ref)
+    for method in ("auto", "scatter"):
+        t, mem, res = measure(
+            lambda: sphcore.to_grid(
+                x, f, h, bounds, (grid,) * 3, volumes=1.0 / n, workers=workers, method=method
+            ).reshape(-1),
+            repeats,
+        )
+        report(f"sphcore.to_grid ({method})", t, mem, res, ref)
 
     interp = sphcore.Interpolator(x, h, workers=workers)
     t, mem, res = measure(lambda: interp.interpolate(f, at, volumes=1.0 / n), repeats)

@@ -398,7 +398,10 @@ class Interpolator:
             raise ValueError(
                 "method='scatter' needs h_mode='scatter' and no `correction`, `h_query` or `diagnostics`"
             )
-        if method == "gather" or not scatter_ok:
+        # With one h for every particle the gather loop is the faster one (it shares each line of
+        # cells' candidates among the grid points on it); with h per particle scattering wins.
+        constant_h = self._h.shape[0] == 1
+        if method == "gather" or not scatter_ok or (method == "auto" and constant_h):
             out = self.interpolate(
                 values, grid_points(box, counts), volumes=volumes, masses=masses, densities=densities,
                 normalize=normalize, workers=workers, **options,
@@ -589,7 +592,8 @@ def to_grid(
     equal (to rounding) to :func:`interpolate` at ``grid_points(bounds, shape)``; other keyword
     options as :func:`interpolate`. ``method="scatter"`` spreads each particle over the grid points
     in its support (fast; scatter smoothing lengths, plain or Shepard-normalised sums only),
-    ``"gather"`` evaluates :func:`interpolate` at every point, ``"auto"`` (default) scatters
+    ``"gather"`` evaluates :func:`interpolate` at every point, ``"auto"`` (default) gathers when
+    one smoothing length serves every particle (the faster loop then) and otherwise scatters
     whenever the options allow it.
     """
     interp = Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode)

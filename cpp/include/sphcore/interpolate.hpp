@@ -25,7 +25,11 @@
 //
 // Speed: the value loops are written to vectorise; with GCC or Clang compile with OpenMP (or
 // -fopenmp-simd) and -fno-math-errno -fno-trapping-math, which allow it without changing any
-// computed value.
+// computed value. With GCC on x86-64 the hot loops also have AVX-512 versions, chosen at run
+// time (SPHCORE_NO_DISPATCH turns them off); they take |y - x_j| from a refined reciprocal
+// square root, so their results differ from the portable loops' by a few units in the last
+// place, never with the thread count. Values with one smoothing length for all queries take the
+// line loop (values_line): the candidates of each line of cells are copied once and shared.
 #pragma once
 
 #include <Eigen/Dense>
@@ -37,6 +41,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #ifdef _OPENMP
@@ -199,7 +204,9 @@ class NeighbourSum {
                                   std::to_string(h.size()));
     constant_h_ = h.size() == 1;
     h_max_ = h.size() ? h.maxCoeff() : 1.0;
-    const double cell = support_radius * h_max_ / std::max(cells_per_support, 1e-3);
+    // A hair wider than R h / cells_per_support, so that a support radius of exactly a whole
+    // number of cells does not pull in one more ring of cells whose particles all lie beyond it.
+    const double cell = support_radius * h_max_ / std::max(cells_per_support, 1e-3) * (1 + 1e-9);
     search_ = Search(positions, cell, box, 4 * n + 64);
     if (!constant_h_) {
       sorted_h_.resize(static_cast<std::size_t>(n));
@@ -269,24 +276,62 @@ class NeighbourSum {
       }
     }
 
-    // Queries in spatial order, by a counting sort on their cell.
-    std::vector<Index> query_order(static_cast<std::size_t>(m));
-    {
-      const Index keys = std::max<Index>(search_.key_count(), 1);
-      std::vector<Index> start(static_cast<std::size_t>(keys + 1), 0), key(static_cast<std::size_t>(m));
-      for (Index i = 0; i < m; ++i) {
-        key[i] = n > 0 ? search_.sort_key(at.row(i).transpose()) : 0;
-        ++start[key[i] + 1];
-      }
-      for (Index k = 0; k < keys; ++k) start[k + 1] += start[k];
-      for (Index i = 0; i < m; ++i) query_order[start[key[i]]++] = i;
-    }
-
     const detail::Moments moments = request.correction != Correction::none || request.gradients
                                         ? detail::Moments::full
                                         : detail::Moments::values;
+    // The line path: values with one smoothing length for all queries, on a cell grid.
+    LineStencil stencil;
+    if (moments == detail::Moments::values && mode == SmoothingMode::query && h_query.size() == 1 && n > 0)
+      stencil = line_stencil(double(Kernel::radius()) * h_query(0));
+    const bool lines = stencil.usable;
+
+    // Queries in spatial order, by a counting sort on their cell. For the line path, also their
+    // keys, coordinates and x cells (-1 outside the grid) in that order, read there in sequence.
+    std::vector<Index> query_order(static_cast<std::size_t>(m)), line_start, sorted_x;
+    std::vector<double> sorted_at;
+    {
+      const Index keys = std::max<Index>(search_.key_count(), 1);
+      std::vector<Index> start(static_cast<std::size_t>(keys + 1), 0), key(static_cast<std::size_t>(m)), x_cell;
+      if (lines) {
+        x_cell.resize(static_cast<std::size_t>(m));
+        sorted_x.resize(static_cast<std::size_t>(m));
+        sorted_at.resize(static_cast<std::size_t>(m * D));
+      }
+      for (Index i = 0; i < m; ++i) {
+        if constexpr (kCellGrid) {
+          if (lines) key[i] = search_.locate(at.row(i).transpose(), x_cell[i]);
+        }
+        if (!lines) key[i] = n > 0 ? search_.sort_key(at.row(i).transpose()) : 0;
+        ++start[key[i] + 1];
+      }
+      for (Index k = 0; k < keys; ++k) start[k + 1] += start[k];
+      if constexpr (kCellGrid) {
+        // Line l (cells of keys [l n0, (l + 1) n0)) holds the sorted queries [line_start[l], line_start[l + 1]).
+        if (lines) {
+          const Index n0 = search_.cells(0), count = keys / n0;
+          line_start.resize(static_cast<std::size_t>(count + 1));
+          for (Index l = 0; l <= count; ++l) line_start[l] = start[l * n0];
+        }
+      }
+      for (Index i = 0; i < m; ++i) {
+        const Index t = start[key[i]]++;
+        query_order[t] = i;
+        if (lines) {
+          sorted_x[t] = x_cell[i];
+          for (int a = 0; a < D; ++a) sorted_at[t * D + a] = at(i, a);
+        }
+      }
+    }
+
     Job job{fields,        at,         h_query,       request,   out, weight.data(), weighted.data(),
             inverse_h.data(), norm.data(), reach2.data(), hs.data(), nf,  mode};
+    if (lines) {
+      job.lines = &stencil;
+      job.line_start = line_start.data();
+      job.line_count = Index(line_start.size()) - 1;
+      job.sorted_at = sorted_at.data();
+      job.sorted_x = sorted_x.data();
+    }
     const Index chunk = std::max<Index>(request.chunk_size, 1);
     const int threads = std::max(1, request.threads);
     for (Index first = 0; first < m; first += chunk) {
@@ -499,6 +544,23 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
     }
   }
 
+  static constexpr bool kCellGrid = std::is_same_v<Search, CellGrid<D>>;
+
+  // The line path (values with one smoothing length for all queries on a cell grid). Queries are
+  // sorted by cell, x fastest, so the queries of one line of cells along x are consecutive. A
+  // line's candidates are copied once into a buffer ordered by x cell and, within an x cell, by
+  // the rows of a fixed stencil (offsets on the other axes), periodic images applied; the
+  // candidates of a query cell cx are then one contiguous range, the x cells cx - K .. cx + K.
+  // The stencil holds every row that can reach a cell: K[a] = 1 + floor(reach / edge[a]) cells
+  // on each side, rows kept when the squared slab distances on the other axes sum to at most
+  // reach^2. A query's result depends only on its cell's range, not on the line, the grouping or
+  // the threads.
+  struct LineStencil {
+    bool usable = false;
+    std::array<int, D> reach{};              // K per axis
+    std::vector<std::array<int, D>> rows;    // offsets on axes 1 .. D-1 (entry 0 unused)
+  };
+
   struct Job {
     FieldsRef<double> fields;
     PointsRef<double, D> at;
@@ -513,6 +575,12 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
     const double* h;
     Index nf;
     SmoothingMode mode;
+    const LineStencil* lines = nullptr;  // the line path's stencil, when it applies
+    const Index* line_start = nullptr;   // for the line path: the queries of each line,
+    Index line_count = 0;
+    // and of query_order[t] its
+    const double* sorted_at = nullptr;   // coordinates (D per query)
+    const Index* sorted_x = nullptr;     // and x cell (-1 outside the grid)
   };
 
   // Two pair loops per kernel and dimension: smoothing length per query or per particle
@@ -535,6 +603,18 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
            int threads) const {
     (void)threads;  // unused without OpenMP
     std::exception_ptr error;
+    // The line path's tasks: the queries [tasks[3k], tasks[3k + 1]) of line tasks[3k + 2].
+    std::vector<Index> tasks;
+    if constexpr (kCellGrid && Mo == detail::Moments::values && Mode == SmoothingMode::query) {
+      if (job.lines) {
+        const Index* ls = job.line_start;
+        Index l = Index(std::upper_bound(ls, ls + job.line_count + 1, first) - ls) - 1;
+        for (; l < job.line_count && ls[l] < last; ++l) {
+          const Index b = std::max(first, ls[l]), e = std::min(last, ls[l + 1]);
+          if (b < e) tasks.insert(tasks.end(), {b, e, l});
+        }
+      }
+    }
 SPHCORE_OMP(parallel num_threads(threads))
     {
       std::vector<double> buffer;
@@ -546,7 +626,20 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       }
       Candidates candidates;
       if constexpr (Mo == detail::Moments::values && Mode == SmoothingMode::query) {
-        if (!buffer.empty()) {
+        if (!buffer.empty() && !tasks.empty()) {
+          detail::Accumulator<D> acc(buffer.data(), job.nf);
+          LineBuffer line;
+SPHCORE_OMP(for schedule(dynamic, 1))
+          for (Index task = 0; task < Index(tasks.size()) / 3; ++task) {
+            try {
+              this->values_line(kernel, job, query_order, tasks[3 * task], tasks[3 * task + 1], tasks[3 * task + 2],
+                                acc, candidates, line);
+            } catch (...) {
+SPHCORE_OMP(critical(sphcore_interpolate_error))
+              if (!error) error = std::current_exception();
+            }
+          }
+        } else if (!buffer.empty()) {
           detail::Accumulator<D> acc(buffer.data(), job.nf);
           // Blocks of kValuesBlock queries (fixed by `first`, not by the threads); within a block,
           // up to kGroup consecutive queries with the same cell and radius share one pass over the
@@ -598,6 +691,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     std::array<std::vector<double>, D> x;
     std::vector<double> weight, weighted, inverse_h, norm, reach2, h, scratch, kernel_values;
     std::vector<Index> selected;
+    std::vector<double> lane_q, lane_w, lane_a;  // the AVX-512 kernel pass's padded copies
     Index size = 0;
     bool reusable = false;
     std::array<Index, D> cell{};
@@ -684,14 +778,14 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     cand.size = t;
   }
 
-  // Values with one smoothing length for the query (the hot path). The cell rows near the query's
-  // cell (pruned by their exact distance to it) are listed once per cell; then one pass over the sorted
-  // particle arrays computes squared distances and compacts the pairs inside the support
-  // (branch-free) into packed arrays of r^2, V_j and V_j A_j; then the kernel and the sums run on
-  // those only. The pair pass has a portable version and, where the CPU has it, an AVX-512 one
-  // chosen at run time; both produce the same packed arrays, and the kernel pass keeps kLanes
-  // explicit partial sums combined in a fixed order, without contracted multiply-adds, so the
-  // result is bit-identical whichever version runs and however many threads there are.
+  // Values with a smoothing length per query (the point loop; one h for all takes the line loop
+  // above). The cell rows near the query's cell (pruned by their exact distance to it) are listed
+  // once per cell; then one pass over the sorted particle arrays computes squared distances and
+  // compacts the pairs inside the support (branch-free) into packed arrays of r^2, V_j and
+  // V_j A_j; then the kernel and the sums run on those only. The pair pass has a portable version
+  // and, where the CPU has it, an AVX-512 one chosen at run time; both produce the same packed
+  // arrays, and the kernel pass keeps kLanes explicit partial sums combined in a fixed order,
+  // without contracted multiply-adds, so the result does not depend on the number of threads.
   static constexpr Index kLanes = 8;
   static constexpr Index kValuesBlock = 64;
 
@@ -840,6 +934,493 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     return pass;
   }
 
+  LineStencil line_stencil(double radius) const {
+    LineStencil st;
+    if constexpr (kCellGrid) {
+      const double reach = radius * (1.0 + 1e-12) + 1e-300;
+      for (int a = 0; a < D; ++a) {
+        const double k = std::floor(reach / search_.cell_edge(a));
+        if (!(k >= 0 && k < double(kMaxLineReach))) return st;
+        st.reach[a] = 1 + static_cast<int>(k);
+      }
+      // Odometer over the offsets of axes 1 .. D-1.
+      std::array<int, D> o{};
+      for (int a = 1; a < D; ++a) o[a] = -st.reach[a];
+      while (true) {
+        double used = 0;
+        for (int a = 1; a < D; ++a) {
+          const double d = double(std::max(std::abs(o[a]) - 1, 0)) * search_.cell_edge(a);
+          used += d * d;
+        }
+        if (used <= reach * reach) st.rows.push_back(o);
+        int a = 1;
+        while (a < D && o[a] == st.reach[a]) {
+          o[a] = -st.reach[a];
+          ++a;
+        }
+        if (a >= D) break;
+        ++o[a];
+      }
+      st.usable = true;
+    }
+    return st;
+  }
+  static constexpr int kMaxLineReach = 8;
+
+  // A line's candidates (structure of arrays) and where each x cell's begin.
+  struct LineBuffer {
+    std::array<std::vector<double>, D> x;
+    std::vector<double> weight, field;  // V_j and V_j A_j (field 0)
+    std::vector<Index> slot;            // the sorted particle (for the fields after the first)
+    std::vector<Index> start;           // x cell c0 + k begins at start[k]
+    std::vector<Index> row_base;        // per stencil row: linear index of its cell at x = 0
+    std::vector<Point> row_shift;
+    std::vector<Index> span;            // (begin, end) per x cell and row, as visited
+    Index c0 = 0, c1 = -1, size = 0;
+    bool weights = true;  // whether `weight` is filled
+    // Room for n candidates and kLanes of slack (the vector copies write whole vectors).
+    void grow(Index n, bool slots) {
+      n += kLanes;
+      if (Index(weight.size()) >= n && (!slots || Index(slot.size()) >= n)) return;
+      const std::size_t cap = static_cast<std::size_t>(std::max<Index>(n, 2 * Index(weight.size())));
+      for (auto& c : x) c.resize(cap);
+      weight.resize(cap);
+      field.resize(cap);
+      if (slots) slot.resize(cap);
+    }
+  };
+
+  // Fills `buf` with the candidates of the x cells [cx_lo - K, cx_hi + K] of the line holding
+  // `cell` (its axes 1 .. D-1).
+  void build_line(const Job& job, const std::array<Index, D>& cell, Index cx_lo, Index cx_hi, bool slots,
+                  bool weights, LineBuffer& buf) const {
+    buf.weights = weights;
+    if constexpr (kCellGrid) {
+      const LineStencil& st = *job.lines;
+      const PeriodicBox<D>& box = search_.box();
+      buf.row_base.clear();
+      buf.row_shift.clear();
+      for (const auto& o : st.rows) {
+        Index base = 0;
+        Point shift = Point::Zero();
+        bool inside = true;
+        for (int a = 1; a < D; ++a) {
+          Index c = cell[a] + o[a];
+          const Index n = search_.cells(a);
+          if (box.periodic(a)) {
+            const Index period = c >= 0 ? c / n : -((-c + n - 1) / n);
+            c -= period * n;
+            shift[a] = double(period) * box.length[a];
+          } else if (c < 0 || c >= n) {
+            inside = false;
+            break;
+          }
+          base += c * search_.cell_stride(a);
+        }
+        if (!inside) continue;
+        buf.row_base.push_back(base);
+        buf.row_shift.push_back(shift);
+      }
+      const Index n0 = search_.cells(0), K = st.reach[0];
+      Index c0 = cx_lo - K, c1 = cx_hi + K;
+      if (!box.periodic(0)) {
+        c0 = std::max<Index>(c0, 0);
+        c1 = std::min<Index>(c1, n0 - 1);
+      }
+      buf.c0 = c0;
+      buf.c1 = c1;
+      const Index rows = Index(buf.row_base.size()), cells = c1 - c0 + 1;
+      buf.span.resize(static_cast<std::size_t>(2 * rows * cells));
+      buf.start.resize(static_cast<std::size_t>(cells + 1));
+      Index total = 0;
+      for (Index k = 0; k < cells; ++k) {
+        Index c = c0 + k;
+        if (box.periodic(0)) c -= (c >= 0 ? c / n0 : -((-c + n0 - 1) / n0)) * n0;
+        for (Index r = 0; r < rows; ++r) {
+          const Index b = search_.cell_start(buf.row_base[r] + c), e = search_.cell_start(buf.row_base[r] + c + 1);
+          buf.span[2 * (k * rows + r)] = b;
+          buf.span[2 * (k * rows + r) + 1] = e;
+          total += e - b;
+        }
+      }
+      buf.grow(total, slots);
+#ifdef SPHCORE_X86_DISPATCH
+      if (detail::has_avx512()) {
+        fill_line_avx512(job, slots, buf);
+      } else
+#endif
+      {
+        fill_line(job, slots, buf);
+      }
+    } else {
+      (void)job, (void)cell, (void)cx_lo, (void)cx_hi, (void)slots, (void)weights, (void)buf;
+    }
+  }
+
+  // The copy of build_line: x cell by x cell, row by row, the spans found there.
+  template <bool Vector>
+  SPHCORE_ALWAYS_INLINE void fill_line_body(const Job& job, bool slots, LineBuffer& buf) const {
+    if constexpr (kCellGrid) {
+      const PeriodicBox<D>& box = search_.box();
+      const Index n0 = search_.cells(0), nf = job.nf;
+      const Index rows = Index(buf.row_base.size()), cells = buf.c1 - buf.c0 + 1;
+      Index t = 0;
+      for (Index k = 0; k < cells; ++k) {
+        buf.start[k] = t;
+        double shift[D];
+        for (int a = 0; a < D; ++a) shift[a] = 0;
+        if (box.periodic(0)) {
+          const Index c = buf.c0 + k;
+          shift[0] = double(c >= 0 ? c / n0 : -((-c + n0 - 1) / n0)) * box.length[0];
+        }
+        for (Index r = 0; r < rows; ++r) {
+          const Index b = buf.span[2 * (k * rows + r)], e = buf.span[2 * (k * rows + r) + 1], len = e - b;
+          if (len <= 0) continue;
+          for (int a = 1; a < D; ++a) shift[a] = buf.row_shift[r][a];
+#ifdef SPHCORE_X86_DISPATCH
+          if constexpr (Vector) {
+            if (nf == 1 && !slots) {
+              copy_span_avx512(job, b, len, shift, buf, t);
+              t += len;
+              continue;
+            }
+          }
+#endif
+          for (int a = 0; a < D; ++a) {
+            const double* from = search_.coordinate(a) + b;
+            double* to = buf.x[a].data() + t;
+            for (Index u = 0; u < len; ++u) to[u] = from[u] + shift[a];
+          }
+          if (buf.weights)
+            for (Index u = 0; u < len; ++u) buf.weight[t + u] = job.weight[b + u];
+          for (Index u = 0; u < len; ++u) buf.field[t + u] = job.weighted[(b + u) * nf];
+          if (slots)
+            for (Index u = 0; u < len; ++u) buf.slot[t + u] = b + u;
+          t += len;
+        }
+      }
+      buf.start[cells] = t;
+      buf.size = t;
+    } else {
+      (void)job, (void)slots, (void)buf;
+    }
+  }
+  void fill_line(const Job& job, bool slots, LineBuffer& buf) const { fill_line_body<false>(job, slots, buf); }
+#ifdef SPHCORE_X86_DISPATCH
+  // One span, in whole vectors (the buffers have kLanes of slack; later spans overwrite the excess).
+  SPHCORE_TARGET_AVX512 void copy_span_avx512(const Job& job, Index b, Index len, const double* shift,
+                                              LineBuffer& buf, Index t) const {
+    for (Index u = 0; u < len; u += kLanes) {
+      const Index left = len - u;
+      const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+      for (int a = 0; a < D; ++a)
+        _mm512_storeu_pd(buf.x[a].data() + t + u, _mm512_add_pd(_mm512_maskz_loadu_pd(live, search_.coordinate(a) + b + u),
+                                                                _mm512_set1_pd(shift[a])));
+      if (buf.weights) _mm512_storeu_pd(buf.weight.data() + t + u, _mm512_maskz_loadu_pd(live, job.weight + b + u));
+      _mm512_storeu_pd(buf.field.data() + t + u, _mm512_maskz_loadu_pd(live, job.weighted + b + u));
+    }
+  }
+#endif
+#ifdef SPHCORE_X86_DISPATCH
+  SPHCORE_TARGET_AVX512 void fill_line_avx512(const Job& job, bool slots, LineBuffer& buf) const {
+    fill_line_body<true>(job, slots, buf);
+  }
+#endif
+
+  // The queries query_order[b .. e) of one line (line path), outputs written.
+  template <class Kernel>
+  void values_line(const Kernel& kernel, const Job& job, const Index* query_order, Index b, Index e, Index line_id,
+                   detail::Accumulator<D>& acc, Candidates& cand, LineBuffer& line) const {
+    if constexpr (kCellGrid) {
+      const bool with_weight = job.request.normalize || job.out.kernel_sum != nullptr;
+      const bool slots = job.nf > 1;
+      double radius, inverse_h, norm, cut2;
+      query_constants(kernel, job, query_order[b], radius, inverse_h, norm, cut2);
+      // The x range of the line's queries inside the grid (the others take the point path).
+      // The x range of the line's queries inside the grid (the others take the point path).
+      Index cx_lo = std::numeric_limits<Index>::max(), cx_hi = std::numeric_limits<Index>::min(), inside = -1;
+      for (Index t = b; t < e; ++t) {
+        const Index cx = job.sorted_x[t];
+        if (cx < 0) continue;
+        cx_lo = std::min(cx_lo, cx);
+        cx_hi = std::max(cx_hi, cx);
+        inside = t;
+      }
+      if (inside >= 0) {
+        std::array<Index, D> line_cell{};
+        for (int a = 1; a < D; ++a) line_cell[a] = (line_id * search_.cells(0) / search_.cell_stride(a)) % search_.cells(a);
+        build_line(job, line_cell, cx_lo, cx_hi, slots, with_weight, line);
+      }
+      const Index K = job.lines->reach[0];
+      Index t = b;
+      while (t < e) {
+        Index ids[kGroup];
+        Point ys[kGroup];
+        double cut[kGroup];
+        ids[0] = query_order[t];
+        ys[0] = Eigen::Map<const Point>(job.sorted_at + t * D);
+        cut[0] = cut2;
+        const Index cx = job.sorted_x[t];
+        if (cx < 0) {
+          acc.reset(job.nf, detail::Moments::values);
+          values_at_point(kernel, job, ys[0], radius, inverse_h, norm, cut2, acc, cand);
+          finish<detail::Moments::values>(job, ids[0], acc);
+          ++t;
+          continue;
+        }
+        int count = 1;
+        while (count < kGroup && t + count < e && job.sorted_x[t + count] == cx) {
+          ids[count] = query_order[t + count];
+          ys[count] = Eigen::Map<const Point>(job.sorted_at + (t + count) * D);
+          cut[count] = cut2;
+          ++count;
+        }
+        const Index from = std::max(cx - K, line.c0) - line.c0, to = std::min(cx + K, line.c1) + 1 - line.c0;
+        RangePass pass;
+        for (int a = 0; a < D; ++a) pass.x[a] = line.x[a].data();
+        pass.weight = line.weight.data();
+        pass.field = line.field.data();
+        pass.slot = slots ? line.slot.data() : nullptr;
+        pass.begin = line.start[from];
+        pass.end = line.start[to];
+        const Index slot = (pass.end - pass.begin + 2 * kLanes) / kLanes * kLanes;
+        if (count * slot > Index(cand.selected.size())) cand.grow_selection(count * slot);
+        Index k[kGroup] = {};
+        compact_range(pass, ys, cut, count, slot, with_weight, cand, k);
+        bool done = false;
+#ifdef SPHCORE_X86_DISPATCH
+        if constexpr (std::is_same_v<Kernel, M4<double>>) {
+          if (detail::has_avx512()) {
+            double c[kGroup], s0[kGroup], a0[kGroup];
+            m4_group(count, cand, slot, k, inverse_h, with_weight, c, s0, a0);
+            for (int q = 0; q < count; ++q) {
+              acc.reset(job.nf, detail::Moments::values);
+              acc.count = static_cast<std::int64_t>(c[q]);
+              acc.s0 = s0[q] * norm;
+              acc.a0[0] = a0[q] * norm;
+              other_fields(job, k[q], q * slot, norm, acc, cand);
+              finish<detail::Moments::values>(job, ids[q], acc);
+            }
+            done = true;
+          }
+        }
+#endif
+        for (int q = 0; q < count && !done; ++q) {
+          acc.reset(job.nf, detail::Moments::values);
+          values_from_pairs(kernel, job, k[q], q * slot, inverse_h, norm, cut2, acc, cand, with_weight);
+          finish<detail::Moments::values>(job, ids[q], acc);
+        }
+        t += count;
+      }
+    } else {
+      (void)kernel, (void)job, (void)query_order, (void)b, (void)e, (void)line_id, (void)acc, (void)cand, (void)line;
+    }
+  }
+
+#ifdef SPHCORE_X86_DISPATCH
+  // The kernel pass of the line path for M4, the default kernel, for the `count` queries of a
+  // group at once (their packed pairs at q * slot): the arithmetic of pair_kernel in registers,
+  // fused with q, the queries interleaved so that their dependency chains overlap. Kernel
+  // values go to the candidate buffers for the fields after the first.
+  void m4_group(int count, Candidates& cand, Index slot, const Index* k, double inverse_h, bool with_weight,
+                double* c, double* s0, double* a0) const {
+    switch (count) {
+#define SPHCORE_M4_CASE(G)                                                                   \
+  case G:                                                                                    \
+    return with_weight ? m4_group_avx512<G, true>(cand, slot, k, inverse_h, c, s0, a0)       \
+                       : m4_group_avx512<G, false>(cand, slot, k, inverse_h, c, s0, a0);
+      SPHCORE_M4_CASE(1)
+      SPHCORE_M4_CASE(2)
+      SPHCORE_M4_CASE(3)
+      SPHCORE_M4_CASE(4)
+      SPHCORE_M4_CASE(5)
+      SPHCORE_M4_CASE(6)
+      SPHCORE_M4_CASE(7)
+      default:
+        SPHCORE_M4_CASE(8)
+#undef SPHCORE_M4_CASE
+    }
+  }
+
+  template <int G, bool W>
+  SPHCORE_TARGET_AVX512 static void m4_group_avx512(Candidates& cand, Index slot, const Index* k, double inverse_h,
+                                                    double* count, double* s0, double* a0) {
+    const double* const r2s = cand.scratch.data();
+    const double* const pw = cand.packed_weight.data();
+    const double* const pa = cand.packed_field.data();
+    double* const w = cand.kernel_values.data();
+    const __m512d half = _mm512_set1_pd(0.5), three_halves = _mm512_set1_pd(1.5), ih = _mm512_set1_pd(inverse_h);
+    const __m512d tiny = _mm512_set1_pd(1e-300);  // keeps r^2 / 2 normal: subnormals cost microcode assists
+    const __m512d one = _mm512_set1_pd(1), two = _mm512_set1_pd(2);
+    const __m512d zero = _mm512_setzero_pd(), quarter = _mm512_set1_pd(0.25);
+    __m512d c[G], sv[G], sa[G];
+    Index vectors = 0;
+    for (int q = 0; q < G; ++q) {
+      c[q] = sv[q] = sa[q] = zero;
+      vectors = std::max(vectors, (k[q] + kLanes - 1) / kLanes);
+    }
+    for (Index v = 0; v < vectors; ++v) {
+      for (int q = 0; q < G; ++q) {
+        const Index left = k[q] - v * kLanes;
+        if (left <= 0) continue;
+        const Index u = q * slot + v * kLanes;
+        const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+        // q = |y - x_j| / h from the reciprocal square root and two Newton steps (within a few
+        // units in the last place of sqrt, at a fraction of its cost); r^2 = 0 gives q = 0.
+        const __m512d r2 = _mm512_maskz_loadu_pd(live, r2s + u);
+        const __m512d x = _mm512_max_pd(r2, tiny);
+        const __m512d hx = _mm512_mul_pd(half, x);
+        __m512d y = _mm512_rsqrt14_pd(x);
+        y = _mm512_mul_pd(y, _mm512_sub_pd(three_halves, _mm512_mul_pd(hx, _mm512_mul_pd(y, y))));
+        y = _mm512_mul_pd(y, _mm512_sub_pd(three_halves, _mm512_mul_pd(hx, _mm512_mul_pd(y, y))));
+        const __m512d qv = _mm512_mul_pd(_mm512_mul_pd(r2, y), ih);
+        const __m512d a = _mm512_max_pd(_mm512_sub_pd(two, qv), zero), b = _mm512_max_pd(_mm512_sub_pd(one, qv), zero);
+        const __m512d f = _mm512_maskz_sub_pd(live, _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(a, a), a), quarter),
+                                              _mm512_mul_pd(_mm512_mul_pd(b, b), b));
+        c[q] = _mm512_mask_add_pd(c[q], _mm512_mask_cmp_pd_mask(live, qv, two, _CMP_LE_OQ), c[q], one);
+        if (W) sv[q] = _mm512_add_pd(sv[q], _mm512_mul_pd(_mm512_maskz_loadu_pd(live, pw + u), f));
+        sa[q] = _mm512_add_pd(sa[q], _mm512_mul_pd(_mm512_maskz_loadu_pd(live, pa + u), f));
+        _mm512_storeu_pd(w + u, f);
+      }
+    }
+    for (int q = 0; q < G; ++q) {
+      count[q] = combine(c[q]);
+      s0[q] = W ? combine(sv[q]) : 0.0;
+      a0[q] = combine(sa[q]);
+    }
+  }
+#endif
+
+  // The cell of y when y lies inside the grid on every axis (periodic axes included: a point
+  // outside [0, L) takes the point path).
+  bool in_grid_cell(const Point& y, std::array<Index, D>& cell, Point& lo, Point& hi) const {
+    if constexpr (kCellGrid) {
+      if (!search_.query_cell(y, cell, lo, hi)) return false;
+      for (int a = 0; a < D; ++a)
+        if (cell[a] < 0 || cell[a] >= search_.cells(a)) return false;
+      return true;
+    } else {
+      (void)y, (void)cell, (void)lo, (void)hi;
+      return false;
+    }
+  }
+
+  // A contiguous range [begin, end) of candidate arrays, for the range compaction.
+  struct RangePass {
+    const double* x[D] = {};
+    const double* weight = nullptr;
+    const double* field = nullptr;
+    const Index* slot = nullptr;  // when set, the packed pairs record it (fields after the first)
+    Index begin = 0, end = 0;
+  };
+
+  // Packs, for each of `count` queries, the candidates of the range inside its support: r^2,
+  // the field, and (with_weight) V_j, and the slot, into the candidate buffers at q * slot_size.
+  void compact_range(const RangePass& p, const Point* ys, const double* cut2, int count, Index slot_size,
+                     bool with_weight, Candidates& cand, Index* k) const {
+#ifdef SPHCORE_X86_DISPATCH
+    if (detail::has_avx512()) {
+      if (with_weight)
+        return compact_range_dispatch<true>(p, ys, cut2, count, slot_size, cand, k);
+      return compact_range_dispatch<false>(p, ys, cut2, count, slot_size, cand, k);
+    }
+#endif
+    double* const r2s = cand.scratch.data();
+    double* const pw = cand.packed_weight.data();
+    double* const pa = cand.packed_field.data();
+    Index* const inside = cand.selected.data();
+    for (int q = 0; q < count; ++q) {
+      const Index offset = q * slot_size;
+      Index n = offset;
+      const double bound = cut2[q];
+      for (Index s = p.begin; s < p.end; ++s) {
+        double r2 = 0;
+        for (int a = 0; a < D; ++a) r2 += (ys[q][a] - p.x[a][s]) * (ys[q][a] - p.x[a][s]);
+        r2s[n] = r2;
+        pa[n] = p.field[s];
+        if (with_weight) pw[n] = p.weight[s];
+        if (p.slot) inside[n] = p.slot[s];
+        n += r2 <= bound ? 1 : 0;
+      }
+      k[q] = n - offset;
+    }
+  }
+
+#ifdef SPHCORE_X86_DISPATCH
+  // |y - x|^2 of eight candidates, summed in the portable loops' order ((d0 d0 + d1 d1) + d2 d2),
+  // without fused multiply-adds.
+  SPHCORE_TARGET_AVX512 SPHCORE_ALWAYS_INLINE static __m512d distance2_avx512(const __m512d* y, const __m512d* x) {
+    __m512d d = _mm512_sub_pd(y[0], x[0]);
+    __m512d r2 = _mm512_mul_pd(d, d);
+    for (int a = 1; a < D; ++a) {
+      d = _mm512_sub_pd(y[a], x[a]);
+      r2 = _mm512_add_pd(r2, _mm512_mul_pd(d, d));
+    }
+    return r2;
+  }
+
+  template <bool W>
+  void compact_range_dispatch(const RangePass& p, const Point* ys, const double* cut2, int count, Index slot_size,
+                              Candidates& cand, Index* k) const {
+    const bool s = p.slot != nullptr;
+    switch (count) {
+#define SPHCORE_RANGE_CASE(G)                                                              \
+  case G:                                                                                  \
+    return s ? compact_range_avx512<G, W, true>(p, ys, cut2, slot_size, cand, k)           \
+             : compact_range_avx512<G, W, false>(p, ys, cut2, slot_size, cand, k);
+      SPHCORE_RANGE_CASE(1)
+      SPHCORE_RANGE_CASE(2)
+      SPHCORE_RANGE_CASE(3)
+      SPHCORE_RANGE_CASE(4)
+      SPHCORE_RANGE_CASE(5)
+      SPHCORE_RANGE_CASE(6)
+      SPHCORE_RANGE_CASE(7)
+      default:
+        SPHCORE_RANGE_CASE(8)
+#undef SPHCORE_RANGE_CASE
+    }
+  }
+
+  // The range compaction for G queries at once, eight candidates at a time: each candidate
+  // vector is loaded once for all G. The packed arrays are those of the portable loop.
+  template <int G, bool W, bool S>
+  SPHCORE_TARGET_AVX512 void compact_range_avx512(const RangePass& p, const Point* ys, const double* cut2,
+                                                  Index slot_size, Candidates& cand, Index* count) const {
+    double* const r2s = cand.scratch.data();
+    double* const pw = cand.packed_weight.data();
+    double* const pa = cand.packed_field.data();
+    Index* const inside = cand.selected.data();
+    __m512d yv[G][D], bound[G];
+    Index k[G];
+    for (int q = 0; q < G; ++q) {
+      for (int a = 0; a < D; ++a) yv[q][a] = _mm512_set1_pd(ys[q][a]);
+      bound[q] = _mm512_set1_pd(cut2[q]);
+      k[q] = q * slot_size;
+    }
+    for (Index s = p.begin; s < p.end; s += kLanes) {
+      const Index left = p.end - s;
+      const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+      __m512d xv[D];
+      for (int a = 0; a < D; ++a) xv[a] = _mm512_maskz_loadu_pd(live, p.x[a] + s);
+      const __m512d fv = _mm512_maskz_loadu_pd(live, p.field + s);
+      __m512d wv = _mm512_setzero_pd();
+      if (W) wv = _mm512_maskz_loadu_pd(live, p.weight + s);
+      __m512i sv = _mm512_setzero_si512();
+      if (S) sv = _mm512_maskz_loadu_epi64(live, p.slot + s);
+      for (int q = 0; q < G; ++q) {
+        const __m512d r2 = distance2_avx512(yv[q], xv);
+        const __mmask8 in = _mm512_mask_cmp_pd_mask(live, r2, bound[q], _CMP_LE_OQ);
+        _mm512_storeu_pd(r2s + k[q], _mm512_maskz_compress_pd(in, r2));
+        _mm512_storeu_pd(pa + k[q], _mm512_maskz_compress_pd(in, fv));
+        if (W) _mm512_storeu_pd(pw + k[q], _mm512_maskz_compress_pd(in, wv));
+        if (S) _mm512_storeu_si512(inside + k[q], _mm512_maskz_compress_epi64(in, sv));
+        k[q] += __builtin_popcount(unsigned(in));
+      }
+    }
+    for (int q = 0; q < G; ++q) count[q] = k[q] - q * slot_size;
+  }
+#endif
+
   template <class Kernel>
   void values_at_point(const Kernel& kernel, const Job& job, const Point& y, double search_radius,
                        double inverse_h, double norm, double cut2, detail::Accumulator<D>& acc,
@@ -886,37 +1467,55 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     values_from_pairs(kernel, job, k, 0, inverse_h, norm, cut2, acc, cand);
   }
 
-  // The kernel and the sums over the k packed pairs at `offset` in the candidate buffers.
+  // The kernel and the sums over the k packed pairs at `offset` in the candidate buffers
+  // (without with_weight the packed V_j are not there, and the kernel sum is not formed).
   template <class Kernel>
   void values_from_pairs(const Kernel& kernel, const Job& job, Index k, Index offset, double inverse_h, double norm,
-                         double cut2, detail::Accumulator<D>& acc, Candidates& cand) const {
-    const Index nf = job.nf;
+                         double cut2, detail::Accumulator<D>& acc, Candidates& cand, bool with_weight = true) const {
     double* const r2s = cand.scratch.data() + offset;
     double* const pw = cand.packed_weight.data() + offset;
     double* const pa = cand.packed_field.data() + offset;
-    Index* const inside = cand.selected.data() + offset;
     double* const w = cand.kernel_values.data() + offset;
-    // Pad to whole lane groups with pairs outside the support (f = 0 there, and x + 0 = x).
+    // Padded to whole lane groups with pairs outside the support (f = 0 there, and x + 0 = x).
     const Index padded = (k + kLanes - 1) / kLanes * kLanes;
-    const double outside = 4 * cut2 + 1;
-    for (Index u = k; u < padded; ++u) {
-      r2s[u] = outside;
-      pw[u] = 0;
-      pa[u] = 0;
-      inside[u] = k > 0 ? inside[0] : 0;
-    }
     double c = 0, s0 = 0, a0 = 0;
 #ifdef SPHCORE_X86_DISPATCH
     if (detail::has_avx512()) {
-      kernel_sums_avx512(kernel, r2s, pw, pa, w, padded, inverse_h, c, s0, a0);
+      // Pads in registers: vector loads of scalar stores just made would stall.
+      if (with_weight)
+        kernel_sums_avx512<true>(kernel, r2s, pw, pa, w, k, inverse_h, cut2, cand, c, s0, a0);
+      else
+        kernel_sums_avx512<false>(kernel, r2s, pw, pa, w, k, inverse_h, cut2, cand, c, s0, a0);
     } else
 #endif
     {
-      kernel_sums(kernel, r2s, pw, pa, w, padded, inverse_h, c, s0, a0);
+      const double outside = 4 * cut2 + 1;
+      for (Index u = k; u < padded; ++u) {
+        r2s[u] = outside;
+        pw[u] = 0;
+        pa[u] = 0;
+      }
+      if (with_weight)
+        kernel_sums<true>(kernel, r2s, pw, pa, w, padded, inverse_h, c, s0, a0);
+      else
+        kernel_sums<false>(kernel, r2s, pw, pa, w, padded, inverse_h, c, s0, a0);
     }
     acc.count = static_cast<std::int64_t>(c);
     acc.s0 = s0 * norm;
     acc.a0[0] = a0 * norm;
+    other_fields(job, k, offset, norm, acc, cand);
+  }
+
+  // The fields after the first, from the kernel values and slots of the k packed pairs at
+  // `offset` (padded to whole lane groups with f = 0).
+  void other_fields(const Job& job, Index k, Index offset, double norm, detail::Accumulator<D>& acc,
+                    Candidates& cand) const {
+    const Index nf = job.nf;
+    if (nf == 1) return;
+    Index* const inside = cand.selected.data() + offset;
+    const double* const w = cand.kernel_values.data() + offset;
+    const Index padded = (k + kLanes - 1) / kLanes * kLanes;
+    for (Index u = k; u < padded; ++u) inside[u] = k > 0 ? inside[0] : 0;
     for (Index f = 1; f < nf; ++f) {
       double sum[kLanes] = {};
       for (Index u = 0; u < padded; u += kLanes)
@@ -1040,12 +1639,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         const __m512d fv = stride == 1 ? _mm512_maskz_loadu_pd(live, field + s) : _mm512_setzero_pd();
         const __m512i sv = _mm512_add_epi64(_mm512_set1_epi64(s), iota);
         for (int q = 0; q < G; ++q) {
-          __m512d d = _mm512_sub_pd(yv[q][0], xv[0]);
-          __m512d r2 = _mm512_mul_pd(d, d);
-          for (int a = 1; a < D; ++a) {
-            d = _mm512_sub_pd(yv[q][a], xv[a]);
-            r2 = _mm512_add_pd(r2, _mm512_mul_pd(d, d));
-          }
+          const __m512d r2 = distance2_avx512(yv[q], xv);
           const __mmask8 in = _mm512_mask_cmp_pd_mask(live, r2, bound[q], _CMP_LE_OQ);
           _mm512_storeu_pd(r2s + k[q], _mm512_maskz_compress_pd(in, r2));
           _mm512_storeu_pd(pw + k[q], _mm512_maskz_compress_pd(in, wv));
@@ -1066,48 +1660,89 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   }
 #endif
 
-  // Kernel values and the sums of count, V_j W and V_j A_j W over `padded` (a multiple of
-  // kLanes) packed pairs, norm not applied.
-  template <class Kernel>
-  SPHCORE_ALWAYS_INLINE static void kernel_sums_body(const Kernel& kernel, const double* r2s, const double* pw,
-                                                     const double* pa, double* w, Index padded, double inverse_h,
-                                                     double& count, double& s0, double& a0) {
+  // Kernel values and the sums of count, V_j W (with W) and V_j A_j W over `padded` (a multiple
+  // of kLanes) packed pairs, given q = |y - x_j| / h in place of r^2; norm not applied.
+  template <bool W, class Kernel>
+  SPHCORE_ALWAYS_INLINE static void kernel_sums_body(const Kernel& kernel, const double* qs, const double* pw,
+                                                     const double* pa, double* w, Index padded, double& count,
+                                                     double& s0, double& a0) {
     constexpr double R = double(Kernel::radius());
     double c[kLanes] = {}, sv[kLanes] = {}, sa[kLanes] = {};
     for (Index u = 0; u < padded; u += kLanes) {
       // Lane-wise updates (no reduction inside a group), so this vectorises at any width.
       SPHCORE_SIMD
       for (Index l = 0; l < kLanes; ++l) {
-        const double q = std::sqrt(r2s[u + l]) * inverse_h;
+        const double q = qs[u + l];
         const double f = detail::pair_kernel<D>(kernel, q);
         c[l] += q <= R ? 1.0 : 0.0;
-        sv[l] += pw[u + l] * f;
+        if (W) sv[l] += pw[u + l] * f;
         sa[l] += pa[u + l] * f;
         w[u + l] = f;
       }
     }
     count = combine(c);
-    s0 = combine(sv);
+    s0 = W ? combine(sv) : 0.0;
     a0 = combine(sa);
   }
-  template <class Kernel>
-  static void kernel_sums(const Kernel& kernel, const double* r2s, const double* pw, const double* pa, double* w,
+  // r^2 becomes q = sqrt(r^2) / h in place, then the sums.
+  template <bool W, class Kernel>
+  static void kernel_sums(const Kernel& kernel, double* r2s, const double* pw, const double* pa, double* w,
                           Index padded, double inverse_h, double& count, double& s0, double& a0) {
-    kernel_sums_body(kernel, r2s, pw, pa, w, padded, inverse_h, count, s0, a0);
+    SPHCORE_SIMD
+    for (Index u = 0; u < padded; ++u) r2s[u] = std::sqrt(r2s[u]) * inverse_h;
+    kernel_sums_body<W>(kernel, r2s, pw, pa, w, padded, count, s0, a0);
   }
 
 #ifdef SPHCORE_X86_DISPATCH
-  template <class Kernel>
+  // The same for k packed pairs (not padded): |y - x_j| from the hardware reciprocal square
+  // root refined by two Newton steps (within a few units in the last place of sqrt, at a fifth
+  // of its cost here; r^2 = 0 gives q = 0). q, V_j and V_j A_j go, padded, to aligned scratch
+  // arrays written and read a whole vector at a time.
+  template <bool W, class Kernel>
   SPHCORE_TARGET_AVX512 static void kernel_sums_avx512(const Kernel& kernel, const double* r2s, const double* pw,
-                                                       const double* pa, double* w, Index padded, double inverse_h,
-                                                       double& count, double& s0, double& a0) {
-    kernel_sums_body(kernel, r2s, pw, pa, w, padded, inverse_h, count, s0, a0);
+                                                       const double* pa, double* w, Index k, double inverse_h,
+                                                       double cut2, Candidates& cand, double& count, double& s0,
+                                                       double& a0) {
+    const Index padded = (k + kLanes - 1) / kLanes * kLanes;
+    if (Index(cand.lane_q.size()) < padded) {
+      cand.lane_q.resize(static_cast<std::size_t>(2 * padded));
+      cand.lane_w.resize(static_cast<std::size_t>(2 * padded));
+      cand.lane_a.resize(static_cast<std::size_t>(2 * padded));
+    }
+    double* const qs = cand.lane_q.data();
+    double* const ws = cand.lane_w.data();
+    double* const as = cand.lane_a.data();
+    const __m512d half = _mm512_set1_pd(0.5), three_halves = _mm512_set1_pd(1.5), ih = _mm512_set1_pd(inverse_h);
+    const __m512d tiny = _mm512_set1_pd(1e-300);  // keeps r^2 / 2 normal: subnormals cost microcode assists
+    (void)cut2;
+    const __m512d outside = _mm512_set1_pd(2 * double(Kernel::radius()) + 1);  // f = 0 there
+    for (Index u = 0; u < padded; u += kLanes) {
+      const Index left = k - u;
+      const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+      const __m512d r2 = left >= kLanes ? _mm512_loadu_pd(r2s + u) : _mm512_maskz_loadu_pd(live, r2s + u);
+      const __m512d x = _mm512_max_pd(r2, tiny);
+      const __m512d hx = _mm512_mul_pd(half, x);
+      __m512d y = _mm512_rsqrt14_pd(x);
+      y = _mm512_mul_pd(y, _mm512_sub_pd(three_halves, _mm512_mul_pd(hx, _mm512_mul_pd(y, y))));
+      y = _mm512_mul_pd(y, _mm512_sub_pd(three_halves, _mm512_mul_pd(hx, _mm512_mul_pd(y, y))));
+      _mm512_storeu_pd(qs + u, _mm512_mask_blend_pd(live, outside, _mm512_mul_pd(_mm512_mul_pd(r2, y), ih)));
+      _mm512_storeu_pd(as + u, _mm512_maskz_loadu_pd(live, pa + u));
+      if (W) _mm512_storeu_pd(ws + u, _mm512_maskz_loadu_pd(live, pw + u));
+    }
+    kernel_sums_body<W>(kernel, qs, ws, as, w, padded, count, s0, a0);
   }
 #endif
 
   static double combine(const double (&p)[kLanes]) {
     return ((p[0] + p[4]) + (p[2] + p[6])) + ((p[1] + p[5]) + (p[3] + p[7]));
   }
+#ifdef SPHCORE_X86_DISPATCH
+  SPHCORE_TARGET_AVX512 static double combine(__m512d v) {
+    double p[kLanes];
+    _mm512_storeu_pd(p, v);
+    return combine(p);
+  }
+#endif
 
   // Accumulates the moments of query i.
   template <detail::Moments Mo, SmoothingMode Mode, class Kernel>

@@ -128,6 +128,12 @@ class CellGrid {
   const PeriodicBox<D>& box() const { return box_; }
   Index cell_count() const { return cell_count_; }
   double cell_edge(int axis) const { return edge_[axis]; }
+  /// Cells along an axis, and the linear-index stride of that axis (x, axis 0, is the fastest).
+  Index cells(int axis) const { return cells_[axis]; }
+  Index cell_stride(int axis) const { return stride_[axis]; }
+  /// The sorted particles of cell c (a linear index) are the slots [cell_start(c), cell_start(c + 1)).
+  Index cell_start(Index c) const { return cell_start_[static_cast<std::size_t>(c)]; }
+  double origin(int axis) const { return origin_[axis]; }
 
   /// The (clamped) cell of y as a linear index: queries sorted by it are in spatial order.
   Index sort_key(const Point& y) const {
@@ -140,6 +146,22 @@ class CellGrid {
     return key;
   }
   Index key_count() const { return cell_count_; }
+
+  /// sort_key(y), and in x_cell the x cell of y when y lies inside the grid on every axis
+  /// (unwrapped cells in range on periodic axes too), else -1.
+  Index locate(const Point& y, Index& x_cell) const {
+    Index key = 0;
+    bool inside = true;
+    for (int a = 0; a < D; ++a) {
+      Index c = cell_coordinate(a, y[a]);
+      inside = inside && c >= 0 && c < cells_[a];
+      if (a == 0) x_cell = c;
+      if (box_.periodic(a)) c = wrap(a, c);
+      key += clamp_cell(a, c) * stride_[a];
+    }
+    if (!inside) x_cell = -1;
+    return key;
+  }
 
   /// The cell holding y (unwrapped on periodic axes, so it names the image too) and its box.
   /// False when y lies outside the grid on an open axis.

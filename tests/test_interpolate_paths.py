@@ -1,0 +1,96 @@
+"""The two value loops agree: one smoothing length for every query takes the line loop (the
+candidates of a line of cells copied once and shared), a smoothing length per query the point
+loop. Giving every query the same h_query forces the point loop on the same sums."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import sphcore
+
+RTOL = 1e-12
+
+
+def _close(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    scale = float(np.nanmax(np.abs(b), initial=0.0))
+    np.testing.assert_allclose(a, b, rtol=RTOL, atol=1e-14 * max(scale, 1e-300))
+
+
+def _problem(dim, n, m, box, seed, outside):
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0.0, 1.0, (n, dim))
+    f = np.stack([np.sin(2 * np.pi * x[:, 0]) + x[:, -1], x[:, 0] ** 2, np.ones(n)], axis=1)
+    lo, hi = (-0.3, 1.3) if outside else (0.0, 1.0)
+    at = rng.uniform(lo, hi, (m, dim))
+    if box is not None:  # queries inside the period on the periodic axes
+        for a, length in enumerate(box):
+            if length is not None:
+                at[:, a] = rng.uniform(0.0, length, m)
+    return x, f, at, np.full(n, 1.0 / n)
+
+
+BOXES = {
+    1: [None, [1.0]],
+    2: [None, [1.0, 1.0], [None, 1.0]],
+    3: [None, [1.0, 1.0, 1.0], [1.0, None, None]],
+}
+CASES = [(dim, box) for dim, boxes in BOXES.items() for box in boxes]
+
+
+@pytest.mark.parametrize("dim,box", CASES, ids=[f"{d}d-{b}" for d, b in CASES])
+@pytest.mark.parametrize("kernel", ["m4", "wendland_c2", "gaussian"])
+@pytest.mark.parametrize("h", [0.03, 0.12])
+def test_line_loop_matches_point_loop(dim, box, kernel, h):
+    n = {1: 400, 2: 1500, 3: 3000}[dim]
+    x, f, at, v = _problem(dim, n, 700, box, seed=7, outside=box is None)
+    common = dict(kernel=kernel, volumes=v, box=box, diagnostics=True)
+    line, line_diag = sphcore.interpolate(x, f, h, at, **common)
+    point, point_diag = sphcore.interpolate(x, f, h, at, h_mode="gather", h_query=np.full(len(at), h), **common)
+    _close(line, point)
+    np.testing.assert_array_equal(line_diag.neighbours, point_diag.neighbours)
+    _close(line_diag.kernel_sum, point_diag.kernel_sum)
+    # One field at a time, and Shepard-normalised, take the same loop.
+    _close(sphcore.interpolate(x, f[:, 0], h, at, kernel=kernel, volumes=v, box=box), point[:, 0])
+    shepard = sphcore.interpolate(x, f, h, at, kernel=kernel, volumes=v, box=box, normalize=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        expected = point / point_diag.kernel_sum[:, None]
+    np.testing.assert_array_equal(np.isnan(shepard), np.isnan(expected))
+    _close(np.nan_to_num(shepard), np.nan_to_num(expected))
+
+
+def test_line_loop_with_queries_far_outside_and_without_neighbours():
+    x, f, at, v = _problem(3, 2000, 500, None, seed=3, outside=True)
+    at[:50] += 10.0  # far beyond the particles: nothing in reach
+    values, diag = sphcore.interpolate(x, f, 0.01, at, volumes=v, diagnostics=True)
+    assert np.all(values[:50] == 0) and np.all(diag.neighbours[:50] == 0)
+    shepard = sphcore.interpolate(x, f, 0.01, at, volumes=v, normalize=True)
+    assert np.all(np.isnan(shepard[diag.neighbours == 0]))
+    point = sphcore.interpolate(x, f, 0.01, at, volumes=v, h_mode="gather", h_query=np.full(len(at), 0.01))
+    _close(values, point)
+
+
+def test_line_loop_support_of_a_whole_number_of_cells():
+    # Particles on a lattice with h equal to the spacing: many pairs sit at exactly 2h, the edge
+    # of M4's support, and cells are one support radius / 2 wide.
+    g = (np.arange(12) + 0.5) / 12
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    h = 1.0 / 12
+    at = x[::7] + 1e-3
+    f = x[:, 0] + 2 * x[:, 1]
+    v = np.full(len(x), 1.0 / len(x))
+    line, diag = sphcore.interpolate(x, f, h, at, volumes=v, box=1.0, diagnostics=True)
+    point, pdiag = sphcore.interpolate(x, f, h, at, volumes=v, box=1.0, h_mode="gather", h_query=np.full(len(at), h),
+                                       diagnostics=True)
+    _close(line, point)
+    np.testing.assert_array_equal(diag.neighbours, pdiag.neighbours)
+
+
+@pytest.mark.parametrize("options", [dict(), dict(normalize=True), dict(box=1.0)], ids=["plain", "shepard", "periodic"])
+def test_line_loop_identical_for_any_workers(options):
+    # 20000 queries: several chunks, so lines of cells straddle chunk boundaries.
+    x, f, at, v = _problem(3, 4000, 20000, None, seed=11, outside=False)
+    results = [sphcore.interpolate(x, f, 0.05, at, volumes=v, workers=w, **options) for w in (1, 2, -1)]
+    for other in results[1:]:
+        np.testing.assert_array_equal(other, results[0])
