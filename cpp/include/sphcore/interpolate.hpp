@@ -67,9 +67,11 @@
 #define SPHCORE_SIMD
 #endif
 
-// Run-time dispatch of the point pair loops to AVX-512 on x86-64 with GCC (the build itself stays
-// portable). Contraction into fused multiply-adds is switched off there, so both versions round
-// identically. SPHCORE_NO_DISPATCH turns it off.
+// Run-time dispatch of the pair loops to AVX-512 on x86-64 with GCC (the build itself stays
+// portable). The compiler does not contract there (the generic kernel code rounds as in the
+// portable loops); the hand-written loops use fused multiply-adds and a refined reciprocal square
+// root, so the two versions agree to a few units in the last place. SPHCORE_NO_DISPATCH turns
+// the dispatch off.
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(SPHCORE_NO_DISPATCH)
 #define SPHCORE_X86_DISPATCH 1
 #include <immintrin.h>
@@ -975,7 +977,8 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     std::vector<Index> start;           // x cell c0 + k begins at start[k]
     std::vector<Index> row_base;        // per stencil row: linear index of its cell at x = 0
     std::vector<Point> row_shift;
-    std::vector<Index> span;            // (begin, end) per x cell and row, as visited
+    std::vector<Index> span;            // (begin, end, destination) per x cell and row
+    std::vector<double> shift0;         // the periodic shift of each x cell
     Index c0 = 0, c1 = -1, size = 0;
     bool weights = true;  // whether `weight` is filled
     // Room for n candidates and kLanes of slack (the vector copies write whole vectors).
@@ -1030,19 +1033,35 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       buf.c0 = c0;
       buf.c1 = c1;
       const Index rows = Index(buf.row_base.size()), cells = c1 - c0 + 1;
-      buf.span.resize(static_cast<std::size_t>(2 * rows * cells));
+      // Spans (begin, end, destination) per x cell k and row r at span[3 (k rows + r)], found row
+      // by row (so cell_start is read in sequence); destinations x cell by x cell.
+      buf.span.resize(static_cast<std::size_t>(3 * rows * cells));
       buf.start.resize(static_cast<std::size_t>(cells + 1));
-      Index total = 0;
+      buf.shift0.resize(static_cast<std::size_t>(cells));
       for (Index k = 0; k < cells; ++k) {
-        Index c = c0 + k;
-        if (box.periodic(0)) c -= (c >= 0 ? c / n0 : -((-c + n0 - 1) / n0)) * n0;
-        for (Index r = 0; r < rows; ++r) {
-          const Index b = search_.cell_start(buf.row_base[r] + c), e = search_.cell_start(buf.row_base[r] + c + 1);
-          buf.span[2 * (k * rows + r)] = b;
-          buf.span[2 * (k * rows + r) + 1] = e;
-          total += e - b;
+        const Index c = c0 + k, period = box.periodic(0) ? (c >= 0 ? c / n0 : -((-c + n0 - 1) / n0)) : 0;
+        buf.shift0[k] = double(period) * box.length[0];
+      }
+      for (Index r = 0; r < rows; ++r) {
+        for (Index k = 0; k < cells; ++k) {
+          Index c = c0 + k;
+          if (box.periodic(0)) c -= (c >= 0 ? c / n0 : -((-c + n0 - 1) / n0)) * n0;
+          Index* span = buf.span.data() + 3 * (k * rows + r);
+          span[0] = search_.cell_start(buf.row_base[r] + c);
+          span[1] = search_.cell_start(buf.row_base[r] + c + 1);
         }
       }
+      Index total = 0;
+      for (Index k = 0; k < cells; ++k) {
+        buf.start[k] = total;
+        for (Index r = 0; r < rows; ++r) {
+          Index* span = buf.span.data() + 3 * (k * rows + r);
+          span[2] = total;
+          total += span[1] - span[0];
+        }
+      }
+      buf.start[cells] = total;
+      buf.size = total;
       buf.grow(total, slots);
 #ifdef SPHCORE_X86_DISPATCH
       if (detail::has_avx512()) {
@@ -1057,72 +1076,64 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     }
   }
 
-  // The copy of build_line: x cell by x cell, row by row, the spans found there.
+  // The copy of build_line.
   template <bool Vector>
   SPHCORE_ALWAYS_INLINE void fill_line_body(const Job& job, bool slots, LineBuffer& buf) const {
-    if constexpr (kCellGrid) {
-      const PeriodicBox<D>& box = search_.box();
-      const Index n0 = search_.cells(0), nf = job.nf;
-      const Index rows = Index(buf.row_base.size()), cells = buf.c1 - buf.c0 + 1;
-      Index t = 0;
+    // Row by row, so that each row's particles are read in sequence (the buffer order, x cell by
+    // x cell, comes from the destinations).
+    const Index nf = job.nf;
+    const Index rows = Index(buf.row_base.size()), cells = buf.c1 - buf.c0 + 1;
+    for (Index r = 0; r < rows; ++r) {
+      double shift[D];
+      for (int a = 1; a < D; ++a) shift[a] = buf.row_shift[r][a];
       for (Index k = 0; k < cells; ++k) {
-        buf.start[k] = t;
-        double shift[D];
-        for (int a = 0; a < D; ++a) shift[a] = 0;
-        if (box.periodic(0)) {
-          const Index c = buf.c0 + k;
-          shift[0] = double(c >= 0 ? c / n0 : -((-c + n0 - 1) / n0)) * box.length[0];
-        }
-        for (Index r = 0; r < rows; ++r) {
-          const Index b = buf.span[2 * (k * rows + r)], e = buf.span[2 * (k * rows + r) + 1], len = e - b;
-          if (len <= 0) continue;
-          for (int a = 1; a < D; ++a) shift[a] = buf.row_shift[r][a];
+        const Index* span = buf.span.data() + 3 * (k * rows + r);
+        const Index b = span[0], len = span[1] - span[0], t = span[2];
+        if (len <= 0) continue;
+        shift[0] = buf.shift0[k];
 #ifdef SPHCORE_X86_DISPATCH
-          if constexpr (Vector) {
-            if (nf == 1 && !slots) {
-              copy_span_avx512(job, b, len, shift, buf, t);
-              t += len;
-              continue;
-            }
+        if constexpr (Vector) {
+          if (nf == 1 && !slots) {
+            copy_span_avx512(job, b, len, shift, buf, t);
+            continue;
           }
-#endif
-          for (int a = 0; a < D; ++a) {
-            const double* from = search_.coordinate(a) + b;
-            double* to = buf.x[a].data() + t;
-            for (Index u = 0; u < len; ++u) to[u] = from[u] + shift[a];
-          }
-          if (buf.weights)
-            for (Index u = 0; u < len; ++u) buf.weight[t + u] = job.weight[b + u];
-          for (Index u = 0; u < len; ++u) buf.field[t + u] = job.weighted[(b + u) * nf];
-          if (slots)
-            for (Index u = 0; u < len; ++u) buf.slot[t + u] = b + u;
-          t += len;
         }
+#endif
+        for (int a = 0; a < D; ++a) {
+          const double* from = search_.coordinate(a) + b;
+          double* to = buf.x[a].data() + t;
+          for (Index u = 0; u < len; ++u) to[u] = from[u] + shift[a];
+        }
+        if (buf.weights)
+          for (Index u = 0; u < len; ++u) buf.weight[t + u] = job.weight[b + u];
+        for (Index u = 0; u < len; ++u) buf.field[t + u] = job.weighted[(b + u) * nf];
+        if (slots)
+          for (Index u = 0; u < len; ++u) buf.slot[t + u] = b + u;
       }
-      buf.start[cells] = t;
-      buf.size = t;
-    } else {
-      (void)job, (void)slots, (void)buf;
     }
   }
   void fill_line(const Job& job, bool slots, LineBuffer& buf) const { fill_line_body<false>(job, slots, buf); }
 #ifdef SPHCORE_X86_DISPATCH
-  // One span, in whole vectors (the buffers have kLanes of slack; later spans overwrite the excess).
+  // One span, eight candidates at a time.
   SPHCORE_TARGET_AVX512 void copy_span_avx512(const Job& job, Index b, Index len, const double* shift,
                                               LineBuffer& buf, Index t) const {
     for (Index u = 0; u < len; u += kLanes) {
       const Index left = len - u;
       const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
       for (int a = 0; a < D; ++a)
-        _mm512_storeu_pd(buf.x[a].data() + t + u, _mm512_add_pd(_mm512_maskz_loadu_pd(live, search_.coordinate(a) + b + u),
-                                                                _mm512_set1_pd(shift[a])));
-      if (buf.weights) _mm512_storeu_pd(buf.weight.data() + t + u, _mm512_maskz_loadu_pd(live, job.weight + b + u));
-      _mm512_storeu_pd(buf.field.data() + t + u, _mm512_maskz_loadu_pd(live, job.weighted + b + u));
+        _mm512_mask_storeu_pd(buf.x[a].data() + t + u, live,
+                              _mm512_add_pd(_mm512_maskz_loadu_pd(live, search_.coordinate(a) + b + u),
+                                            _mm512_set1_pd(shift[a])));
+      if (buf.weights)
+        _mm512_mask_storeu_pd(buf.weight.data() + t + u, live, _mm512_maskz_loadu_pd(live, job.weight + b + u));
+      _mm512_mask_storeu_pd(buf.field.data() + t + u, live, _mm512_maskz_loadu_pd(live, job.weighted + b + u));
     }
   }
 #endif
 #ifdef SPHCORE_X86_DISPATCH
-  SPHCORE_TARGET_AVX512 void fill_line_avx512(const Job& job, bool slots, LineBuffer& buf) const {
+  // Flattened, so that copy_span_avx512 is inlined into the span loop.
+  SPHCORE_TARGET_AVX512 __attribute__((flatten)) void fill_line_avx512(const Job& job, bool slots,
+                                                                       LineBuffer& buf) const {
     fill_line_body<true>(job, slots, buf);
   }
 #endif
@@ -1192,7 +1203,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         if constexpr (std::is_same_v<Kernel, M4<double>>) {
           if (detail::has_avx512()) {
             double c[kGroup], s0[kGroup], a0[kGroup];
-            m4_group(count, cand, slot, k, inverse_h, with_weight, c, s0, a0);
+            m4_group(count, cand, slot, k, inverse_h, with_weight, job.nf > 1, c, s0, a0);
             for (int q = 0; q < count; ++q) {
               acc.reset(job.nf, detail::Moments::values);
               acc.count = static_cast<std::int64_t>(c[q]);
@@ -1219,16 +1230,16 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
 
 #ifdef SPHCORE_X86_DISPATCH
   // The kernel pass of the line path for M4, the default kernel, for the `count` queries of a
-  // group at once (their packed pairs at q * slot): the arithmetic of pair_kernel in registers,
-  // fused with q, the queries interleaved so that their dependency chains overlap. Kernel
-  // values go to the candidate buffers for the fields after the first.
+  // group at once (their packed pairs at q * slot): the kernel in registers, with fused
+  // multiply-adds, fused with q, the queries interleaved so that their dependency chains overlap.
+  // With `store` the kernel values go to the candidate buffers, for the fields after the first.
   void m4_group(int count, Candidates& cand, Index slot, const Index* k, double inverse_h, bool with_weight,
-                double* c, double* s0, double* a0) const {
+                bool store, double* c, double* s0, double* a0) const {
     switch (count) {
 #define SPHCORE_M4_CASE(G)                                                                   \
   case G:                                                                                    \
-    return with_weight ? m4_group_avx512<G, true>(cand, slot, k, inverse_h, c, s0, a0)       \
-                       : m4_group_avx512<G, false>(cand, slot, k, inverse_h, c, s0, a0);
+    return with_weight ? m4_group_avx512<G, true>(cand, slot, k, inverse_h, store, c, s0, a0)       \
+                       : m4_group_avx512<G, false>(cand, slot, k, inverse_h, store, c, s0, a0);
       SPHCORE_M4_CASE(1)
       SPHCORE_M4_CASE(2)
       SPHCORE_M4_CASE(3)
@@ -1244,7 +1255,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
 
   template <int G, bool W>
   SPHCORE_TARGET_AVX512 static void m4_group_avx512(Candidates& cand, Index slot, const Index* k, double inverse_h,
-                                                    double* count, double* s0, double* a0) {
+                                                    bool store, double* count, double* s0, double* a0) {
     const double* const r2s = cand.scratch.data();
     const double* const pw = cand.packed_weight.data();
     const double* const pa = cand.packed_field.data();
@@ -1271,16 +1282,16 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         const __m512d x = _mm512_max_pd(r2, tiny);
         const __m512d hx = _mm512_mul_pd(half, x);
         __m512d y = _mm512_rsqrt14_pd(x);
-        y = _mm512_mul_pd(y, _mm512_sub_pd(three_halves, _mm512_mul_pd(hx, _mm512_mul_pd(y, y))));
-        y = _mm512_mul_pd(y, _mm512_sub_pd(three_halves, _mm512_mul_pd(hx, _mm512_mul_pd(y, y))));
+        y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y, y), three_halves));
+        y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y, y), three_halves));
         const __m512d qv = _mm512_mul_pd(_mm512_mul_pd(r2, y), ih);
         const __m512d a = _mm512_max_pd(_mm512_sub_pd(two, qv), zero), b = _mm512_max_pd(_mm512_sub_pd(one, qv), zero);
-        const __m512d f = _mm512_maskz_sub_pd(live, _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(a, a), a), quarter),
-                                              _mm512_mul_pd(_mm512_mul_pd(b, b), b));
+        const __m512d f = _mm512_maskz_fmsub_pd(live, _mm512_mul_pd(_mm512_mul_pd(a, a), a), quarter,
+                                                _mm512_mul_pd(_mm512_mul_pd(b, b), b));
         c[q] = _mm512_mask_add_pd(c[q], _mm512_mask_cmp_pd_mask(live, qv, two, _CMP_LE_OQ), c[q], one);
-        if (W) sv[q] = _mm512_add_pd(sv[q], _mm512_mul_pd(_mm512_maskz_loadu_pd(live, pw + u), f));
-        sa[q] = _mm512_add_pd(sa[q], _mm512_mul_pd(_mm512_maskz_loadu_pd(live, pa + u), f));
-        _mm512_storeu_pd(w + u, f);
+        if (W) sv[q] = _mm512_fmadd_pd(_mm512_maskz_loadu_pd(live, pw + u), f, sv[q]);
+        sa[q] = _mm512_fmadd_pd(_mm512_maskz_loadu_pd(live, pa + u), f, sa[q]);
+        if (store) _mm512_storeu_pd(w + u, f);
       }
     }
     for (int q = 0; q < G; ++q) {
@@ -1347,14 +1358,13 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   }
 
 #ifdef SPHCORE_X86_DISPATCH
-  // |y - x|^2 of eight candidates, summed in the portable loops' order ((d0 d0 + d1 d1) + d2 d2),
-  // without fused multiply-adds.
+  // |y - x|^2 of eight candidates, with fused multiply-adds.
   SPHCORE_TARGET_AVX512 SPHCORE_ALWAYS_INLINE static __m512d distance2_avx512(const __m512d* y, const __m512d* x) {
     __m512d d = _mm512_sub_pd(y[0], x[0]);
     __m512d r2 = _mm512_mul_pd(d, d);
     for (int a = 1; a < D; ++a) {
       d = _mm512_sub_pd(y[a], x[a]);
-      r2 = _mm512_add_pd(r2, _mm512_mul_pd(d, d));
+      r2 = _mm512_fmadd_pd(d, d, r2);
     }
     return r2;
   }
@@ -1556,8 +1566,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   }
 
 #ifdef SPHCORE_X86_DISPATCH
-  // The same pass, eight candidates at a time, compacted in registers. r^2 is summed in the
-  // portable order ((d0 d0 + d1 d1) + d2 d2), without fused multiply-adds.
+  // The same pass, eight candidates at a time, compacted in registers.
   SPHCORE_TARGET_AVX512 Index compact_pairs_avx512(const PairPass& p) const {
     const Candidates& cand = *p.cand;
     double* const r2s = p.cand->scratch.data() + p.offset;
@@ -1579,12 +1588,9 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       for (Index s = begin; s < end; s += 8) {
         const Index left = end - s;
         const __mmask8 live = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
-        __m512d d = _mm512_sub_pd(yv[0], _mm512_maskz_loadu_pd(live, x[0] + s));
-        __m512d r2 = _mm512_mul_pd(d, d);
-        for (int a = 1; a < D; ++a) {
-          d = _mm512_sub_pd(yv[a], _mm512_maskz_loadu_pd(live, x[a] + s));
-          r2 = _mm512_add_pd(r2, _mm512_mul_pd(d, d));
-        }
+        __m512d xv[D];
+        for (int a = 0; a < D; ++a) xv[a] = _mm512_maskz_loadu_pd(live, x[a] + s);
+        const __m512d r2 = distance2_avx512(yv, xv);
         const __mmask8 in = _mm512_mask_cmp_pd_mask(live, r2, bound, _CMP_LE_OQ);
         // Compress in registers, then plain stores (there is room for kLanes past the last pair).
         _mm512_storeu_pd(r2s + k, _mm512_maskz_compress_pd(in, r2));
