@@ -288,7 +288,7 @@ class NeighbourSum {
     const bool lines = stencil.usable;
 
     // Queries in spatial order, by a counting sort on their cell. For the line path, also their
-    // keys, coordinates and x cells (-1 outside the grid) in that order, read there in sequence.
+    // coordinates and cells (-1 outside the grid) in that order, read there in sequence.
     std::vector<Index> query_order(static_cast<std::size_t>(m)), line_start, sorted_x;
     std::vector<double> sorted_at;
     {
@@ -301,18 +301,21 @@ class NeighbourSum {
       }
       for (Index i = 0; i < m; ++i) {
         if constexpr (kCellGrid) {
-          if (lines) key[i] = search_.locate(at.row(i).transpose(), x_cell[i]);
+          if (lines) {
+            key[i] = search_.locate(at.row(i).transpose(), x_cell[i]);
+            x_cell[i] = x_cell[i] < 0 ? -1 : key[i];
+          }
         }
         if (!lines) key[i] = n > 0 ? search_.sort_key(at.row(i).transpose()) : 0;
         ++start[key[i] + 1];
       }
       for (Index k = 0; k < keys; ++k) start[k + 1] += start[k];
       if constexpr (kCellGrid) {
-        // Line l (cells of keys [l n0, (l + 1) n0)) holds the sorted queries [line_start[l], line_start[l + 1]).
+        // Slab l (cells of keys [l S, (l + 1) S)) holds the sorted queries [line_start[l], line_start[l + 1]).
         if (lines) {
-          const Index n0 = search_.cells(0), count = keys / n0;
+          const Index slab = slab_keys(), count = keys / slab;
           line_start.resize(static_cast<std::size_t>(count + 1));
-          for (Index l = 0; l <= count; ++l) line_start[l] = start[l * n0];
+          for (Index l = 0; l <= count; ++l) line_start[l] = start[l * slab];
         }
       }
       for (Index i = 0; i < m; ++i) {
@@ -549,19 +552,30 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
   static constexpr bool kCellGrid = std::is_same_v<Search, CellGrid<D>>;
 
   // The line path (values with one smoothing length for all queries on a cell grid). Queries are
-  // sorted by cell, x fastest, so the queries of one line of cells along x are consecutive. A
-  // line's candidates are copied once into a buffer ordered by x cell and, within an x cell, by
-  // the rows of a fixed stencil (offsets on the other axes), periodic images applied; the
-  // candidates of a query cell cx are then one contiguous range, the x cells cx - K .. cx + K.
-  // The stencil holds every row that can reach a cell: K[a] = 1 + floor(reach / edge[a]) cells
-  // on each side, rows kept when the squared slab distances on the other axes sum to at most
-  // reach^2. A query's result depends only on its cell's range, not on the line, the grouping or
-  // the threads.
+  // sorted by cell, x fastest, so the queries of one slab (cells with the same z, or all of them
+  // in 1 and 2 D) are consecutive, and in a slab those of one cell. A slab's candidates (or a
+  // piece's: the cells within reach of its queries) are copied once into a buffer of blocks, one
+  // per (x cell, y cell) with y the faster, each block holding the cells z - K .. z + K of that
+  // column, periodic images applied. The candidates of a query cell (cx, cy) are then 2 K + 1
+  // contiguous ranges, one per x cell cx - K .. cx + K, each the blocks cy - K .. cy + K (one
+  // range in 1 D). K[a] = 1 + floor(reach / edge[a]) cells on each side hold every particle in
+  // reach of the cell. A query's result depends only on its cell's ranges, not on the slab, the
+  // piece, the grouping or the threads.
   struct LineStencil {
     bool usable = false;
     std::array<int, D> reach{};              // K per axis
-    std::vector<std::array<int, D>> rows;    // offsets on axes 1 .. D-1 (entry 0 unused)
+    std::vector<std::array<int, D>> rows;    // offsets on axes 2 .. D-1 (entries 0, 1 unused)
   };
+  static constexpr Index kSlabTask = 2048;
+
+  // Keys per slab: cells with the same coordinates on axes 2 .. D-1.
+  Index slab_keys() const {
+    if constexpr (kCellGrid) {
+      return D >= 3 ? search_.cell_stride(2) : search_.key_count();
+    } else {
+      return 1;
+    }
+  }
 
   struct Job {
     FieldsRef<double> fields;
@@ -578,11 +592,11 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
     Index nf;
     SmoothingMode mode;
     const LineStencil* lines = nullptr;  // the line path's stencil, when it applies
-    const Index* line_start = nullptr;   // for the line path: the queries of each line,
+    const Index* line_start = nullptr;   // for the line path: the queries of each slab,
     Index line_count = 0;
     // and of query_order[t] its
     const double* sorted_at = nullptr;   // coordinates (D per query)
-    const Index* sorted_x = nullptr;     // and x cell (-1 outside the grid)
+    const Index* sorted_x = nullptr;     // and cell key (-1 outside the grid)
   };
 
   // Two pair loops per kernel and dimension: smoothing length per query or per particle
@@ -605,7 +619,8 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
            int threads) const {
     (void)threads;  // unused without OpenMP
     std::exception_ptr error;
-    // The line path's tasks: the queries [tasks[3k], tasks[3k + 1]) of line tasks[3k + 2].
+    // The line path's tasks: the queries [tasks[3k], tasks[3k + 1]) of slab tasks[3k + 2], at
+    // most kSlabTask of them (a query's result does not depend on where its task begins).
     std::vector<Index> tasks;
     if constexpr (kCellGrid && Mo == detail::Moments::values && Mode == SmoothingMode::query) {
       if (job.lines) {
@@ -613,7 +628,9 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
         Index l = Index(std::upper_bound(ls, ls + job.line_count + 1, first) - ls) - 1;
         for (; l < job.line_count && ls[l] < last; ++l) {
           const Index b = std::max(first, ls[l]), e = std::min(last, ls[l + 1]);
-          if (b < e) tasks.insert(tasks.end(), {b, e, l});
+          const Index pieces = (e - b + kSlabTask - 1) / kSlabTask;
+          for (Index p = 0; p < pieces; ++p)
+            tasks.insert(tasks.end(), {b + (e - b) * p / pieces, b + (e - b) * (p + 1) / pieces, l});
         }
       }
     }
@@ -945,17 +962,12 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         if (!(k >= 0 && k < double(kMaxLineReach))) return st;
         st.reach[a] = 1 + static_cast<int>(k);
       }
-      // Odometer over the offsets of axes 1 .. D-1.
+      // Odometer over the offsets of axes 2 .. D-1 (one row of no offsets below 3 D).
       std::array<int, D> o{};
-      for (int a = 1; a < D; ++a) o[a] = -st.reach[a];
+      for (int a = 2; a < D; ++a) o[a] = -st.reach[a];
       while (true) {
-        double used = 0;
-        for (int a = 1; a < D; ++a) {
-          const double d = double(std::max(std::abs(o[a]) - 1, 0)) * search_.cell_edge(a);
-          used += d * d;
-        }
-        if (used <= reach * reach) st.rows.push_back(o);
-        int a = 1;
+        st.rows.push_back(o);
+        int a = 2;
         while (a < D && o[a] == st.reach[a]) {
           o[a] = -st.reach[a];
           ++a;
@@ -969,19 +981,20 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   }
   static constexpr int kMaxLineReach = 8;
 
-  // A line's candidates (structure of arrays) and where each x cell's begin.
+  // A slab's candidates (structure of arrays), block by block.
   struct LineBuffer {
     std::array<std::vector<double>, D> x;
     std::vector<double> weight, field;  // V_j and V_j A_j (field 0)
     std::vector<Index> slot;            // the sorted particle (for the fields after the first)
-    std::vector<Index> start;           // x cell c0 + k begins at start[k]
-    std::vector<Index> row_base;        // per stencil row: linear index of its cell at x = 0
+    std::vector<Index> start;           // block (kx, ky) begins at start[kx ny + ky]
+    std::vector<Index> row_base;        // per stencil row: linear index of its cell at x = y = 0
     std::vector<Point> row_shift;
-    std::vector<Index> span;            // (begin, end, destination) per x cell and row
-    std::vector<double> shift0;         // the periodic shift of each x cell
-    Index c0 = 0, c1 = -1, size = 0;
+    std::vector<Index> span;            // (begin, end, destination) per block and row
+    std::vector<Index> wrap0, wrap1;    // the grid's x cell of each kx, y cell of each ky
+    std::vector<double> shift0, shift1;  // and their periodic shifts
+    Index x0 = 0, x1 = -1, y0 = 0, y1 = 0, ny = 1, size = 0;
     bool weights = true;  // whether `weight` is filled
-    // Room for n candidates and kLanes of slack (the vector copies write whole vectors).
+    // Room for n candidates and kLanes of slack.
     void grow(Index n, bool slots) {
       n += kLanes;
       if (Index(weight.size()) >= n && (!slots || Index(slot.size()) >= n)) return;
@@ -993,10 +1006,32 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     }
   };
 
-  // Fills `buf` with the candidates of the x cells [cx_lo - K, cx_hi + K] of the line holding
-  // `cell` (its axes 1 .. D-1).
-  void build_line(const Job& job, const std::array<Index, D>& cell, Index cx_lo, Index cx_hi, bool slots,
-                  bool weights, LineBuffer& buf) const {
+  // The cells first .. last of axis a (unwrapped, clamped to the grid on an open axis): their
+  // cells in the grid and periodic shifts. Returns the clamped range.
+  std::pair<Index, Index> axis_cells(int a, Index first, Index last, std::vector<Index>& wrapped,
+                                     std::vector<double>& shift) const {
+    const PeriodicBox<D>& box = search_.box();
+    const Index n = search_.cells(a);
+    if (!box.periodic(a)) {
+      first = std::max<Index>(first, 0);
+      last = std::min<Index>(last, n - 1);
+    }
+    const Index count = std::max<Index>(last - first + 1, 0);
+    wrapped.resize(static_cast<std::size_t>(count));
+    shift.resize(static_cast<std::size_t>(count));
+    for (Index k = 0; k < count; ++k) {
+      const Index c = first + k;
+      const Index period = box.periodic(a) ? (c >= 0 ? c / n : -((-c + n - 1) / n)) : 0;
+      wrapped[k] = c - period * n;
+      shift[k] = double(period) * box.length[a];
+    }
+    return {first, last};
+  }
+
+  // Fills `buf` with the candidates of the slab holding `cell` (its axes 2 .. D-1) within reach
+  // of the query cells [cx_lo, cx_hi] x [cy_lo, cy_hi].
+  void build_line(const Job& job, const std::array<Index, D>& cell, Index cx_lo, Index cx_hi, Index cy_lo,
+                  Index cy_hi, bool slots, bool weights, LineBuffer& buf) const {
     buf.weights = weights;
     if constexpr (kCellGrid) {
       const LineStencil& st = *job.lines;
@@ -1007,7 +1042,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         Index base = 0;
         Point shift = Point::Zero();
         bool inside = true;
-        for (int a = 1; a < D; ++a) {
+        for (int a = 2; a < D; ++a) {
           Index c = cell[a] + o[a];
           const Index n = search_.cells(a);
           if (box.periodic(a)) {
@@ -1024,43 +1059,41 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         buf.row_base.push_back(base);
         buf.row_shift.push_back(shift);
       }
-      const Index n0 = search_.cells(0), K = st.reach[0];
-      Index c0 = cx_lo - K, c1 = cx_hi + K;
-      if (!box.periodic(0)) {
-        c0 = std::max<Index>(c0, 0);
-        c1 = std::min<Index>(c1, n0 - 1);
+      std::tie(buf.x0, buf.x1) = axis_cells(0, cx_lo - st.reach[0], cx_hi + st.reach[0], buf.wrap0, buf.shift0);
+      if (D >= 2) {
+        std::tie(buf.y0, buf.y1) = axis_cells(D >= 2 ? 1 : 0, cy_lo - st.reach[D >= 2 ? 1 : 0],
+                                              cy_hi + st.reach[D >= 2 ? 1 : 0], buf.wrap1, buf.shift1);
+      } else {
+        buf.y0 = buf.y1 = 0;
+        buf.wrap1.assign(1, 0);
+        buf.shift1.assign(1, 0.0);
       }
-      buf.c0 = c0;
-      buf.c1 = c1;
-      const Index rows = Index(buf.row_base.size()), cells = c1 - c0 + 1;
-      // Spans (begin, end, destination) per x cell k and row r at span[3 (k rows + r)], found row
-      // by row (so cell_start is read in sequence); destinations x cell by x cell.
-      buf.span.resize(static_cast<std::size_t>(3 * rows * cells));
-      buf.start.resize(static_cast<std::size_t>(cells + 1));
-      buf.shift0.resize(static_cast<std::size_t>(cells));
-      for (Index k = 0; k < cells; ++k) {
-        const Index c = c0 + k, period = box.periodic(0) ? (c >= 0 ? c / n0 : -((-c + n0 - 1) / n0)) : 0;
-        buf.shift0[k] = double(period) * box.length[0];
-      }
-      for (Index r = 0; r < rows; ++r) {
-        for (Index k = 0; k < cells; ++k) {
-          Index c = c0 + k;
-          if (box.periodic(0)) c -= (c >= 0 ? c / n0 : -((-c + n0 - 1) / n0)) * n0;
-          Index* span = buf.span.data() + 3 * (k * rows + r);
-          span[0] = search_.cell_start(buf.row_base[r] + c);
-          span[1] = search_.cell_start(buf.row_base[r] + c + 1);
-        }
-      }
+      const Index stride1 = D >= 2 ? search_.cell_stride(D >= 2 ? 1 : 0) : 0;
+      const Index rows = Index(buf.row_base.size()), nx = buf.x1 - buf.x0 + 1, ny = buf.y1 - buf.y0 + 1;
+      buf.ny = ny;
+      const Index blocks = nx * ny;
+      // Spans (begin, end, destination) per block and row at span[3 (block rows + r)], found in
+      // the grid's order (so cell_start is read in sequence); destinations block by block.
+      buf.span.resize(static_cast<std::size_t>(3 * rows * blocks));
+      buf.start.resize(static_cast<std::size_t>(blocks + 1));
+      for (Index r = 0; r < rows; ++r)
+        for (Index ky = 0; ky < ny; ++ky)
+          for (Index kx = 0; kx < nx; ++kx) {
+            const Index c = buf.row_base[r] + buf.wrap1[ky] * stride1 + buf.wrap0[kx];
+            Index* span = buf.span.data() + 3 * ((kx * ny + ky) * rows + r);
+            span[0] = search_.cell_start(c);
+            span[1] = search_.cell_start(c + 1);
+          }
       Index total = 0;
-      for (Index k = 0; k < cells; ++k) {
-        buf.start[k] = total;
+      for (Index block = 0; block < blocks; ++block) {
+        buf.start[block] = total;
         for (Index r = 0; r < rows; ++r) {
-          Index* span = buf.span.data() + 3 * (k * rows + r);
+          Index* span = buf.span.data() + 3 * (block * rows + r);
           span[2] = total;
           total += span[1] - span[0];
         }
       }
-      buf.start[cells] = total;
+      buf.start[blocks] = total;
       buf.size = total;
       buf.grow(total, slots);
 #ifdef SPHCORE_X86_DISPATCH
@@ -1072,43 +1105,46 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         fill_line(job, slots, buf);
       }
     } else {
-      (void)job, (void)cell, (void)cx_lo, (void)cx_hi, (void)slots, (void)weights, (void)buf;
+      (void)job, (void)cell, (void)cx_lo, (void)cx_hi, (void)cy_lo, (void)cy_hi, (void)slots, (void)weights,
+          (void)buf;
     }
   }
 
-  // The copy of build_line.
+  // The copy of build_line, in the grid's order, so that the particles are read in sequence (the
+  // buffer's order comes from the destinations).
   template <bool Vector>
   SPHCORE_ALWAYS_INLINE void fill_line_body(const Job& job, bool slots, LineBuffer& buf) const {
-    // Row by row, so that each row's particles are read in sequence (the buffer order, x cell by
-    // x cell, comes from the destinations).
     const Index nf = job.nf;
-    const Index rows = Index(buf.row_base.size()), cells = buf.c1 - buf.c0 + 1;
+    const Index rows = Index(buf.row_base.size()), nx = buf.x1 - buf.x0 + 1, ny = buf.ny;
     for (Index r = 0; r < rows; ++r) {
       double shift[D];
-      for (int a = 1; a < D; ++a) shift[a] = buf.row_shift[r][a];
-      for (Index k = 0; k < cells; ++k) {
-        const Index* span = buf.span.data() + 3 * (k * rows + r);
-        const Index b = span[0], len = span[1] - span[0], t = span[2];
-        if (len <= 0) continue;
-        shift[0] = buf.shift0[k];
+      for (int a = 2; a < D; ++a) shift[a] = buf.row_shift[r][a];
+      for (Index ky = 0; ky < ny; ++ky) {
+        if (D >= 2) shift[D >= 2 ? 1 : 0] = buf.shift1[ky];
+        for (Index kx = 0; kx < nx; ++kx) {
+          const Index* span = buf.span.data() + 3 * ((kx * ny + ky) * rows + r);
+          const Index b = span[0], len = span[1] - span[0], t = span[2];
+          shift[0] = buf.shift0[kx];
 #ifdef SPHCORE_X86_DISPATCH
-        if constexpr (Vector) {
-          if (nf == 1 && !slots) {
-            copy_span_avx512(job, b, len, shift, buf, t);
-            continue;
+          if constexpr (Vector) {
+            if (nf == 1 && !slots) {
+              copy_span_avx512(job, b, len, shift, buf, t);  // branch-free for empty spans
+              continue;
+            }
           }
-        }
 #endif
-        for (int a = 0; a < D; ++a) {
-          const double* from = search_.coordinate(a) + b;
-          double* to = buf.x[a].data() + t;
-          for (Index u = 0; u < len; ++u) to[u] = from[u] + shift[a];
+          if (len <= 0) continue;
+          for (int a = 0; a < D; ++a) {
+            const double* from = search_.coordinate(a) + b;
+            double* to = buf.x[a].data() + t;
+            for (Index u = 0; u < len; ++u) to[u] = from[u] + shift[a];
+          }
+          if (buf.weights)
+            for (Index u = 0; u < len; ++u) buf.weight[t + u] = job.weight[b + u];
+          for (Index u = 0; u < len; ++u) buf.field[t + u] = job.weighted[(b + u) * nf];
+          if (slots)
+            for (Index u = 0; u < len; ++u) buf.slot[t + u] = b + u;
         }
-        if (buf.weights)
-          for (Index u = 0; u < len; ++u) buf.weight[t + u] = job.weight[b + u];
-        for (Index u = 0; u < len; ++u) buf.field[t + u] = job.weighted[(b + u) * nf];
-        if (slots)
-          for (Index u = 0; u < len; ++u) buf.slot[t + u] = b + u;
       }
     }
   }
@@ -1117,9 +1153,10 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   // One span, eight candidates at a time.
   SPHCORE_TARGET_AVX512 void copy_span_avx512(const Job& job, Index b, Index len, const double* shift,
                                               LineBuffer& buf, Index t) const {
-    for (Index u = 0; u < len; u += kLanes) {
+    Index u = 0;
+    do {  // at least once: an empty span stores nothing
       const Index left = len - u;
-      const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+      const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << std::max<Index>(left, 0)) - 1u);
       for (int a = 0; a < D; ++a)
         _mm512_mask_storeu_pd(buf.x[a].data() + t + u, live,
                               _mm512_add_pd(_mm512_maskz_loadu_pd(live, search_.coordinate(a) + b + u),
@@ -1127,7 +1164,8 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       if (buf.weights)
         _mm512_mask_storeu_pd(buf.weight.data() + t + u, live, _mm512_maskz_loadu_pd(live, job.weight + b + u));
       _mm512_mask_storeu_pd(buf.field.data() + t + u, live, _mm512_maskz_loadu_pd(live, job.weighted + b + u));
-    }
+      u += kLanes;
+    } while (u < len);
   }
 #endif
 #ifdef SPHCORE_X86_DISPATCH
@@ -1138,7 +1176,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   }
 #endif
 
-  // The queries query_order[b .. e) of one line (line path), outputs written.
+  // The queries query_order[b .. e) of slab `line_id` (line path), outputs written.
   template <class Kernel>
   void values_line(const Kernel& kernel, const Job& job, const Index* query_order, Index b, Index e, Index line_id,
                    detail::Accumulator<D>& acc, Candidates& cand, LineBuffer& line) const {
@@ -1147,32 +1185,34 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       const bool slots = job.nf > 1;
       double radius, inverse_h, norm, cut2;
       query_constants(kernel, job, query_order[b], radius, inverse_h, norm, cut2);
-      // The x range of the line's queries inside the grid (the others take the point path).
-      // The x range of the line's queries inside the grid (the others take the point path).
-      Index cx_lo = std::numeric_limits<Index>::max(), cx_hi = std::numeric_limits<Index>::min(), inside = -1;
-      for (Index t = b; t < e; ++t) {
-        const Index cx = job.sorted_x[t];
-        if (cx < 0) continue;
-        cx_lo = std::min(cx_lo, cx);
-        cx_hi = std::max(cx_hi, cx);
-        inside = t;
+      const Index n0 = search_.cells(0), n1 = D >= 2 ? search_.cells(D >= 2 ? 1 : 0) : 1;
+      // The cells of the queries inside the grid (the others take the point path): keys are
+      // sorted, so the first and last give the y range, and the x range unless they differ in y.
+      Index first = -1, last = -1;
+      for (Index t = b; t < e && first < 0; ++t) first = job.sorted_x[t];
+      for (Index t = e; t > b && last < 0; --t) last = job.sorted_x[t - 1];
+      if (first >= 0) {
+        const Index cy_lo = D >= 2 ? (first / n0) % n1 : 0, cy_hi = D >= 2 ? (last / n0) % n1 : 0;
+        const bool one_row = cy_lo == cy_hi;
+        const Index cx_lo = one_row ? first % n0 : 0, cx_hi = one_row ? last % n0 : n0 - 1;
+        std::array<Index, D> slab{};
+        for (int a = 2; a < D; ++a) slab[a] = (line_id * slab_keys() / search_.cell_stride(a)) % search_.cells(a);
+        build_line(job, slab, cx_lo, cx_hi, cy_lo, cy_hi, slots, with_weight, line);
       }
-      if (inside >= 0) {
-        std::array<Index, D> line_cell{};
-        for (int a = 1; a < D; ++a) line_cell[a] = (line_id * search_.cells(0) / search_.cell_stride(a)) % search_.cells(a);
-        build_line(job, line_cell, cx_lo, cx_hi, slots, with_weight, line);
-      }
-      const Index K = job.lines->reach[0];
+      const Index K0 = job.lines->reach[0], K1 = D >= 2 ? job.lines->reach[D >= 2 ? 1 : 0] : 0;
       Index t = b;
       while (t < e) {
+#if defined(__GNUC__)
+        if (job.out.values && t + 16 < e) __builtin_prefetch(job.out.values + query_order[t + 16] * job.nf, 1);
+#endif
         Index ids[kGroup];
         Point ys[kGroup];
         double cut[kGroup];
         ids[0] = query_order[t];
         ys[0] = Eigen::Map<const Point>(job.sorted_at + t * D);
         cut[0] = cut2;
-        const Index cx = job.sorted_x[t];
-        if (cx < 0) {
+        const Index key = job.sorted_x[t];
+        if (key < 0) {
           acc.reset(job.nf, detail::Moments::values);
           values_at_point(kernel, job, ys[0], radius, inverse_h, norm, cut2, acc, cand);
           finish<detail::Moments::values>(job, ids[0], acc);
@@ -1180,21 +1220,33 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           continue;
         }
         int count = 1;
-        while (count < kGroup && t + count < e && job.sorted_x[t + count] == cx) {
+        while (count < kGroup && t + count < e && job.sorted_x[t + count] == key) {
           ids[count] = query_order[t + count];
           ys[count] = Eigen::Map<const Point>(job.sorted_at + (t + count) * D);
           cut[count] = cut2;
           ++count;
         }
-        const Index from = std::max(cx - K, line.c0) - line.c0, to = std::min(cx + K, line.c1) + 1 - line.c0;
+        // The candidate ranges: per x cell within reach, the blocks of the y cells within reach.
+        const Index cx = key % n0, cy = D >= 2 ? (key / n0) % n1 : 0;
+        const Index ky0 = std::max(cy - K1, line.y0) - line.y0, ky1 = std::min(cy + K1, line.y1) - line.y0 + 1;
         RangePass pass;
         for (int a = 0; a < D; ++a) pass.x[a] = line.x[a].data();
         pass.weight = line.weight.data();
         pass.field = line.field.data();
         pass.slot = slots ? line.slot.data() : nullptr;
-        pass.begin = line.start[from];
-        pass.end = line.start[to];
-        const Index slot = (pass.end - pass.begin + 2 * kLanes) / kLanes * kLanes;
+        Index total = 0;
+        for (Index kx = std::max(cx - K0, line.x0) - line.x0; kx <= std::min(cx + K0, line.x1) - line.x0; ++kx) {
+          const Index from = line.start[kx * line.ny + ky0], to = line.start[kx * line.ny + ky1];
+          if (pass.ranges > 0 && pass.end[pass.ranges - 1] == from) {
+            pass.end[pass.ranges - 1] = to;  // adjacent (always in 1 D): one range
+          } else {
+            pass.begin[pass.ranges] = from;
+            pass.end[pass.ranges] = to;
+            ++pass.ranges;
+          }
+          total += to - from;
+        }
+        const Index slot = (total + 2 * kLanes) / kLanes * kLanes;
         if (count * slot > Index(cand.selected.size())) cand.grow_selection(count * slot);
         Index k[kGroup] = {};
         compact_range(pass, ys, cut, count, slot, with_weight, cand, k);
@@ -1316,13 +1368,15 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     }
   }
 
-  // A contiguous range [begin, end) of candidate arrays, for the range compaction.
+  // Ranges [begin[r], end[r]) of candidate arrays, for the range compaction.
+  static constexpr int kMaxRanges = 2 * kMaxLineReach + 1;
   struct RangePass {
     const double* x[D] = {};
     const double* weight = nullptr;
     const double* field = nullptr;
     const Index* slot = nullptr;  // when set, the packed pairs record it (fields after the first)
-    Index begin = 0, end = 0;
+    Index begin[kMaxRanges] = {}, end[kMaxRanges] = {};
+    int ranges = 0;
   };
 
   // Packs, for each of `count` queries, the candidates of the range inside its support: r^2,
@@ -1344,15 +1398,16 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       const Index offset = q * slot_size;
       Index n = offset;
       const double bound = cut2[q];
-      for (Index s = p.begin; s < p.end; ++s) {
-        double r2 = 0;
-        for (int a = 0; a < D; ++a) r2 += (ys[q][a] - p.x[a][s]) * (ys[q][a] - p.x[a][s]);
-        r2s[n] = r2;
-        pa[n] = p.field[s];
-        if (with_weight) pw[n] = p.weight[s];
-        if (p.slot) inside[n] = p.slot[s];
-        n += r2 <= bound ? 1 : 0;
-      }
+      for (int r = 0; r < p.ranges; ++r)
+        for (Index s = p.begin[r]; s < p.end[r]; ++s) {
+          double r2 = 0;
+          for (int a = 0; a < D; ++a) r2 += (ys[q][a] - p.x[a][s]) * (ys[q][a] - p.x[a][s]);
+          r2s[n] = r2;
+          pa[n] = p.field[s];
+          if (with_weight) pw[n] = p.weight[s];
+          if (p.slot) inside[n] = p.slot[s];
+          n += r2 <= bound ? 1 : 0;
+        }
       k[q] = n - offset;
     }
   }
@@ -1407,8 +1462,9 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       bound[q] = _mm512_set1_pd(cut2[q]);
       k[q] = q * slot_size;
     }
-    for (Index s = p.begin; s < p.end; s += kLanes) {
-      const Index left = p.end - s;
+    for (int r = 0; r < p.ranges; ++r)
+    for (Index s = p.begin[r], end = p.end[r]; s < end; s += kLanes) {
+      const Index left = end - s;
       const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
       __m512d xv[D];
       for (int a = 0; a < D; ++a) xv[a] = _mm512_maskz_loadu_pd(live, p.x[a] + s);
