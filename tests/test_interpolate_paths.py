@@ -94,3 +94,52 @@ def test_line_loop_identical_for_any_workers(options):
     results = [sphcore.interpolate(x, f, 0.05, at, volumes=v, workers=w, **options) for w in (1, 2, -1)]
     for other in results[1:]:
         np.testing.assert_array_equal(other, results[0])
+
+
+_PORTABLE_SCRIPT = """
+import sys, numpy as np, sphcore
+assert sphcore.vector_loops == "portable", sphcore.vector_loops
+data = np.load(sys.argv[1])
+out = {}
+for name in ("m4", "wendland_c4"):
+    for box in (None, 1.0):
+        key = f"{name}-{box}"
+        out[key] = sphcore.interpolate(data["x"], data["f"], 0.07, data["at"], kernel=name, volumes=data["v"], box=box)
+        out[key + "-shepard"] = sphcore.interpolate(
+            data["x"], data["f"], 0.07, data["at"], kernel=name, volumes=data["v"], box=box, normalize=True
+        )
+        out[key + "-gather"] = sphcore.interpolate(
+            data["x"], data["f"], data["h"], data["at"], kernel=name, volumes=data["v"], box=box,
+            h_mode="gather", h_query=data["hq"],
+        )
+np.savez(sys.argv[2], **out)
+"""
+
+
+def test_vector_and_portable_loops_agree(tmp_path):
+    # The portable loops, selected in a fresh process by SPHCORE_NO_AVX512, against this process's
+    # loops (the AVX-512 ones where the CPU has them): equal to a few units in the last place.
+    import os
+    import subprocess
+    import sys
+
+    rng = np.random.default_rng(5)
+    x = rng.uniform(0.0, 1.0, (3000, 3))
+    data = dict(x=x, f=np.stack([np.sin(6 * x[:, 0]), x[:, 1] * x[:, 2]], axis=1), at=rng.uniform(0.0, 1.0, (4000, 3)),
+                v=np.full(3000, 1 / 3000), h=rng.uniform(0.05, 0.08, 3000), hq=rng.uniform(0.05, 0.08, 4000))
+    np.savez(tmp_path / "in.npz", **data)
+    env = dict(os.environ, SPHCORE_NO_AVX512="1")
+    subprocess.run([sys.executable, "-c", _PORTABLE_SCRIPT, str(tmp_path / "in.npz"), str(tmp_path / "out.npz")],
+                   check=True, env=env)
+    portable = np.load(tmp_path / "out.npz")
+    for name in ("m4", "wendland_c4"):
+        for box in (None, 1.0):
+            key = f"{name}-{box}"
+            common = dict(kernel=name, volumes=data["v"], box=box)
+            np.testing.assert_allclose(sphcore.interpolate(x, data["f"], 0.07, data["at"], **common), portable[key],
+                                       rtol=1e-13, atol=1e-15)
+            np.testing.assert_allclose(sphcore.interpolate(x, data["f"], 0.07, data["at"], normalize=True, **common),
+                                       portable[key + "-shepard"], rtol=1e-13, atol=1e-15)
+            np.testing.assert_allclose(
+                sphcore.interpolate(x, data["f"], data["h"], data["at"], h_mode="gather", h_query=data["hq"], **common),
+                portable[key + "-gather"], rtol=1e-13, atol=1e-15)

@@ -1,6 +1,7 @@
 // The compiled core of sphcore. Each area registers itself; users import the sphcore facade.
 #include <pybind11/pybind11.h>
 
+#include "sphcore/interpolate.hpp"
 #include "sphcore/version.hpp"
 
 namespace py = pybind11;
@@ -16,6 +17,8 @@ PYBIND11_MODULE(_core, m) {
 #else
   m.attr("has_openmp") = false;
 #endif
+  // Read once, at import: SPHCORE_NO_AVX512 set before then selects the portable loops.
+  m.attr("vector_loops") = sphcore::vector_loops();
   register_kernels(m);
   register_interpolate(m);
 }

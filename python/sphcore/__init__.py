@@ -25,6 +25,9 @@ from .kernels import Kernel, KernelSpec, kernel, kernel_catalogue, kernel_names
 
 __version__: str = _core.__version__
 has_openmp: bool = bool(_core.has_openmp)
+#: The version of the hot loops in use: "avx512" (chosen at import on x86-64 CPUs with AVX-512F;
+#: set SPHCORE_NO_AVX512=1 before importing to opt out) or "portable".
+vector_loops: str = str(_core.vector_loops)
 
 __all__ = [
     "Diagnostics",
@@ -45,6 +48,7 @@ __all__ = [
     "kernel_catalogue",
     "kernel_names",
     "to_grid",
+    "vector_loops",
 ]
 
 

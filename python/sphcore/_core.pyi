@@ -6,6 +6,7 @@ from numpy.typing import NDArray
 
 __version__: str
 has_openmp: bool
+vector_loops: str
 
 class Kernel:
     def __init__(self, name: str, params: dict[str, float] = ...) -> None: ...

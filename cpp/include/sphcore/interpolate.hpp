@@ -37,6 +37,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <exception>
 #include <limits>
 #include <stdexcept>
@@ -109,6 +110,10 @@ struct InterpolationOutput {
   double* condition = nullptr;       // #M
 };
 
+/// Which version of the hot loops runs: "avx512" (x86-64 with AVX-512F, built by GCC) or
+/// "portable". The two agree to a few units in the last place.
+inline const char* vector_loops();
+
 /// Number of threads OpenMP would use by default (1 without OpenMP).
 inline int max_threads() {
 #ifdef _OPENMP
@@ -121,8 +126,14 @@ inline int max_threads() {
 namespace detail {
 
 #ifdef SPHCORE_X86_DISPATCH
+// Whether the AVX-512 loops run: the CPU has AVX-512F and the environment variable
+// SPHCORE_NO_AVX512 is unset or empty (read once; it lets the portable loops be checked on any
+// machine).
 inline bool has_avx512() {
-  static const bool yes = __builtin_cpu_supports("avx512f");
+  static const bool yes = [] {
+    const char* off = std::getenv("SPHCORE_NO_AVX512");
+    return __builtin_cpu_supports("avx512f") && !(off && *off);
+  }();
   return yes;
 }
 #endif
@@ -186,6 +197,13 @@ struct Accumulator {
 };
 
 }  // namespace detail
+
+inline const char* vector_loops() {
+#ifdef SPHCORE_X86_DISPATCH
+  if (detail::has_avx512()) return "avx512";
+#endif
+  return "portable";
+}
 
 /// Particles binned once for many summations. Search is the neighbour search (CellGrid<D>, or
 /// anything with the interface documented in neighbour_grid.hpp).
