@@ -12,10 +12,17 @@ import sphcore
 RTOL = 1e-12
 
 
-def _close(a, b):
+def _close(a, b, rtol=RTOL):
     a, b = np.asarray(a), np.asarray(b)
-    scale = float(np.nanmax(np.abs(b), initial=0.0))
-    np.testing.assert_allclose(a, b, rtol=RTOL, atol=1e-14 * max(scale, 1e-300))
+    finite = np.isfinite(b)
+    scale = float(np.max(np.abs(b[finite]), initial=0.0))
+    np.testing.assert_allclose(a, b, rtol=rtol, atol=rtol / 100 * max(scale, 1e-300))  # non-finite: equal
+
+
+# The corrected forms solve a small system per point whose condition number reaches ~1e4-1e5
+# near the free boundary; the two loops sum in different orders, so there they agree to about
+# 1e-16 times that.
+CORRECTED_RTOL = 1e-10
 
 
 def _problem(dim, n, m, box, seed, outside):
@@ -58,6 +65,32 @@ def test_line_loop_matches_point_loop(dim, box, kernel, h):
         expected = point / point_diag.kernel_sum[:, None]
     np.testing.assert_array_equal(np.isnan(shepard), np.isnan(expected))
     _close(np.nan_to_num(shepard), np.nan_to_num(expected))
+
+
+@pytest.mark.parametrize("dim,box", CASES, ids=[f"{d}d-{b}" for d, b in CASES])
+@pytest.mark.parametrize("correction", [None, "bonet_lok", "linear"])
+def test_line_loop_gradients_match_point_loop(dim, box, correction):
+    n = {1: 400, 2: 1500, 3: 3000}[dim]
+    x, f, at, v = _problem(dim, n, 500, box, seed=9, outside=box is None)
+    h = {1: 0.02, 2: 0.05, 3: 0.09}[dim]
+    for kernel in ("m4", "wendland_c4"):
+        common = dict(kernel=kernel, volumes=v, box=box, correction=correction)
+        point = dict(h_mode="gather", h_query=np.full(len(at), h))
+        rtol = RTOL if correction is None else CORRECTED_RTOL
+        _close(sphcore.gradient(x, f, h, at, **common), sphcore.gradient(x, f, h, at, **point, **common), rtol)
+        _close(sphcore.gradient(x, f[:, 0], h, at, **common), sphcore.gradient(x, f[:, 0], h, at, **point, **common),
+               rtol)
+        if correction is None:
+            got = sphcore.gradient(x, f, h, at, normalize=True, kernel=kernel, volumes=v, box=box)
+            want = sphcore.gradient(x, f, h, at, normalize=True, kernel=kernel, volumes=v, box=box, **point)
+            np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+            _close(np.nan_to_num(got), np.nan_to_num(want))
+        elif correction == "linear":  # the corrected values and the condition numbers too
+            got, diag = sphcore.interpolate(x, f, h, at, diagnostics=True, **common)
+            want, pdiag = sphcore.interpolate(x, f, h, at, diagnostics=True, **point, **common)
+            _close(got, want, rtol)
+            np.testing.assert_array_equal(diag.neighbours, pdiag.neighbours)
+            _close(diag.condition, pdiag.condition, rtol)
 
 
 def test_line_loop_with_queries_far_outside_and_without_neighbours():

@@ -302,7 +302,7 @@ class NeighbourSum {
                                         : detail::Moments::values;
     // The line path: values with one smoothing length for all queries, on a cell grid.
     LineStencil stencil;
-    if (moments == detail::Moments::values && mode == SmoothingMode::query && h_query.size() == 1 && n > 0)
+    if (mode == SmoothingMode::query && h_query.size() == 1 && n > 0)
       stencil = line_stencil(double(Kernel::radius()) * h_query(0));
     const bool lines = stencil.usable;
 
@@ -641,7 +641,7 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
     // The line path's tasks: the queries [tasks[3k], tasks[3k + 1]) of slab tasks[3k + 2], at
     // most kSlabTask of them (a query's result does not depend on where its task begins).
     std::vector<Index> tasks;
-    if constexpr (kCellGrid && Mo == detail::Moments::values && Mode == SmoothingMode::query) {
+    if constexpr (kCellGrid && Mode == SmoothingMode::query) {
       if (job.lines) {
         const Index* ls = job.line_start;
         Index l = Index(std::upper_bound(ls, ls + job.line_count + 1, first) - ls) - 1;
@@ -663,21 +663,21 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         if (!error) error = std::current_exception();
       }
       Candidates candidates;
-      if constexpr (Mo == detail::Moments::values && Mode == SmoothingMode::query) {
-        if (!buffer.empty() && !tasks.empty()) {
-          detail::Accumulator<D> acc(buffer.data(), job.nf);
-          LineBuffer line;
+      if (!buffer.empty() && !tasks.empty()) {
+        detail::Accumulator<D> acc(buffer.data(), job.nf);
+        LineBuffer line;
 SPHCORE_OMP(for schedule(dynamic, 1))
-          for (Index task = 0; task < Index(tasks.size()) / 3; ++task) {
-            try {
-              this->values_line(kernel, job, query_order, tasks[3 * task], tasks[3 * task + 1], tasks[3 * task + 2],
-                                acc, candidates, line);
-            } catch (...) {
+        for (Index task = 0; task < Index(tasks.size()) / 3; ++task) {
+          try {
+            this->template values_line<Mo>(kernel, job, query_order, tasks[3 * task], tasks[3 * task + 1],
+                                           tasks[3 * task + 2], acc, candidates, line);
+          } catch (...) {
 SPHCORE_OMP(critical(sphcore_interpolate_error))
-              if (!error) error = std::current_exception();
-            }
+            if (!error) error = std::current_exception();
           }
-        } else if (!buffer.empty()) {
+        }
+      } else if constexpr (Mo == detail::Moments::values && Mode == SmoothingMode::query) {
+        if (!buffer.empty()) {
           detail::Accumulator<D> acc(buffer.data(), job.nf);
           // Blocks of kValuesBlock queries (fixed by `first`, not by the threads); within a block,
           // up to kGroup consecutive queries with the same cell and radius share one pass over the
@@ -745,8 +745,14 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       row_end.resize(n);
       row_shift.resize(n * D);
     }
+    // Room for `needed` packed pairs in every packed array (grow() enlarges some of them too, so
+    // each is checked: the call is cheap when nothing grows).
     void grow_selection(Index needed) {
-      const std::size_t n = static_cast<std::size_t>(std::max<Index>({needed, 2 * Index(selected.size()), 256}));
+      const std::size_t want = static_cast<std::size_t>(needed);
+      if (scratch.size() >= want && kernel_values.size() >= want && selected.size() >= want &&
+          packed_weight.size() >= want && packed_field.size() >= want)
+        return;
+      const std::size_t n = static_cast<std::size_t>(std::max<Index>({needed, 2 * Index(packed_field.size()), 256}));
       if (scratch.size() < n) scratch.resize(n);
       if (kernel_values.size() < n) kernel_values.resize(n);
       if (selected.size() < n) selected.resize(n);
@@ -904,7 +910,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       } else {
         cache_rows(cand, cell, lo, hi, radius);
         const Index slot = (cand.size + 2 * kLanes) / kLanes * kLanes;
-        if (count * slot > Index(cand.selected.size())) cand.grow_selection(count * slot);
+        cand.grow_selection(count * slot);
         PairPass pass = pair_pass(job, cand);
         pass.rows = cand.rows;
         Index k[kGroup] = {};
@@ -1005,6 +1011,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     std::array<std::vector<double>, D> x;
     std::vector<double> weight, field;  // V_j and V_j A_j (field 0)
     std::vector<Index> slot;            // the sorted particle (for the fields after the first)
+    std::vector<Index> position;        // 0, 1, 2, ... (the pairs of full moments record it)
     std::vector<Index> start;           // block (kx, ky) begins at start[kx ny + ky]
     std::vector<Index> row_base;        // per stencil row: linear index of its cell at x = y = 0
     std::vector<Point> row_shift;
@@ -1115,6 +1122,11 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       buf.start[blocks] = total;
       buf.size = total;
       buf.grow(total, slots);
+      if (Index(buf.position.size()) < total) {
+        const Index old = Index(buf.position.size());
+        buf.position.resize(static_cast<std::size_t>(total));
+        for (Index u = old; u < total; ++u) buf.position[u] = u;
+      }
 #ifdef SPHCORE_X86_DISPATCH
       if (detail::has_avx512()) {
         fill_line_avx512(job, slots, buf);
@@ -1196,11 +1208,13 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
 #endif
 
   // The queries query_order[b .. e) of slab `line_id` (line path), outputs written.
-  template <class Kernel>
+  template <detail::Moments Mo, class Kernel>
   void values_line(const Kernel& kernel, const Job& job, const Index* query_order, Index b, Index e, Index line_id,
                    detail::Accumulator<D>& acc, Candidates& cand, LineBuffer& line) const {
     if constexpr (kCellGrid) {
-      const bool with_weight = job.request.normalize || job.out.kernel_sum != nullptr;
+      constexpr bool full = Mo == detail::Moments::full;
+      // Full moments read V_j and the positions from the buffer (the pairs record them).
+      const bool with_weight = full || job.request.normalize || job.out.kernel_sum != nullptr;
       const bool slots = job.nf > 1;
       double radius, inverse_h, norm, cut2;
       query_constants(kernel, job, query_order[b], radius, inverse_h, norm, cut2);
@@ -1232,9 +1246,13 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         cut[0] = cut2;
         const Index key = job.sorted_x[t];
         if (key < 0) {
-          acc.reset(job.nf, detail::Moments::values);
-          values_at_point(kernel, job, ys[0], radius, inverse_h, norm, cut2, acc, cand);
-          finish<detail::Moments::values>(job, ids[0], acc);
+          if constexpr (full) {
+            query<Mo, SmoothingMode::query>(kernel, job, ids[0], acc, cand);
+          } else {
+            acc.reset(job.nf, detail::Moments::values);
+            values_at_point(kernel, job, ys[0], radius, inverse_h, norm, cut2, acc, cand);
+          }
+          finish<Mo>(job, ids[0], acc);
           ++t;
           continue;
         }
@@ -1252,7 +1270,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         for (int a = 0; a < D; ++a) pass.x[a] = line.x[a].data();
         pass.weight = line.weight.data();
         pass.field = line.field.data();
-        pass.slot = slots ? line.slot.data() : nullptr;
+        pass.slot = full ? line.position.data() : (slots ? line.slot.data() : nullptr);
         Index total = 0;
         for (Index kx = std::max(cx - K0, line.x0) - line.x0; kx <= std::min(cx + K0, line.x1) - line.x0; ++kx) {
           const Index from = line.start[kx * line.ny + ky0], to = line.start[kx * line.ny + ky1];
@@ -1266,9 +1284,17 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           total += to - from;
         }
         const Index slot = (total + 2 * kLanes) / kLanes * kLanes;
-        if (count * slot > Index(cand.selected.size())) cand.grow_selection(count * slot);
+        cand.grow_selection(count * slot);
         Index k[kGroup] = {};
-        compact_range(pass, ys, cut, count, slot, with_weight, cand, k);
+        compact_range(pass, ys, cut, count, slot, with_weight && !full, cand, k);
+        if constexpr (full) {
+          for (int q = 0; q < count; ++q) {
+            moments_from_pairs(kernel, job, ys[q], k[q], q * slot, inverse_h, norm, line, acc, cand);
+            finish<Mo>(job, ids[q], acc);
+          }
+          t += count;
+          continue;
+        }
         bool done = false;
 #ifdef SPHCORE_X86_DISPATCH
         if constexpr (std::is_same_v<Kernel, M4<double>>) {
@@ -1372,6 +1398,55 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     }
   }
 #endif
+
+  // The full moments of a query from its k packed pairs at `offset` (their buffer positions in
+  // `selected`): the sums of the general loop in `query`, over the pairs inside the support only.
+  template <class Kernel>
+  void moments_from_pairs(const Kernel& kernel, const Job& job, const Point& y, Index k, Index offset,
+                          double inverse_h, double norm, const LineBuffer& line, detail::Accumulator<D>& acc,
+                          Candidates& cand) const {
+    using detail::Moments;
+    constexpr double R = double(Kernel::radius());
+    const Index nf = job.nf;
+    const bool corrected = job.request.correction != Correction::none;
+    acc.reset(nf, Moments::full);
+    const Index* const position = cand.selected.data() + offset;
+    for (Index u = 0; u < k; ++u) {
+      const Index t = position[u];
+      Point dx;
+      double r2 = 0;
+      for (int a = 0; a < D; ++a) {
+        dx[a] = y[a] - line.x[a][t];
+        r2 += dx[a] * dx[a];
+      }
+      const double r = std::sqrt(r2);
+      const double q = r * inverse_h;
+      if (q > R) continue;
+      ++acc.count;
+      const double w = norm * kernel.template f<D>(q);
+      const double V = line.weight[t];
+      const double vw = V * w;
+      acc.s0 += vw;
+      // grad_y W = dW/dr (y - x_j) / r, zero at r = 0.
+      const double slope = r > 0 ? norm * inverse_h * kernel.template df<D>(q) / r : 0.0;
+      const Point g = slope * dx;
+      acc.s1 += V * g;
+      const Point d = -dx;  // x_j - y
+      if (corrected) {
+        acc.m1 += vw * d;
+        acc.m2.noalias() += vw * (d * d.transpose());
+        acc.g2.noalias() += V * (g * d.transpose());
+      }
+      for (Index f = 0; f < nf; ++f) {
+        const double A = f == 0 ? line.field[t] : job.weighted[line.slot[t] * nf + f];
+        acc.a0[f] += A * w;
+        for (int a = 0; a < D; ++a) {
+          acc.ag[f * D + a] += A * g[a];
+          if (corrected) acc.a1[f * D + a] += A * w * d[a];
+        }
+      }
+    }
+  }
 
   // The cell of y when y lies inside the grid on every axis (periodic axes included: a point
   // outside [0, L) takes the point path).
@@ -1539,7 +1614,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       search_.for_each_candidate_range(y, y, search_radius, visit);
       pass.rows = rows;
     }
-    if (total + 2 * kLanes > Index(cand.selected.size())) cand.grow_selection(total + 2 * kLanes);
+    cand.grow_selection(total + 2 * kLanes);
     Index k;
 #ifdef SPHCORE_X86_DISPATCH
     if (detail::has_avx512()) {
