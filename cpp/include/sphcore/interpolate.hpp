@@ -28,9 +28,10 @@
 // computed value. With GCC on x86-64 the hot loops also have AVX-512 versions, chosen at run
 // time (SPHCORE_NO_DISPATCH turns them off); they take |y - x_j| from a refined reciprocal
 // square root, so their results differ from the portable loops' by a few units in the last
-// place, never with the thread count (SPHCORE_NO_AVX512 in the environment, or
-// vector_loops(), tells or chooses). Values with one smoothing length for all queries take the
-// line loop (values_line): the candidates of each slab of cells are copied once and shared.
+// place, never with the thread count. SPHCORE_NO_AVX512 set in the environment selects the
+// portable loops; vector_loops() says which run. With one smoothing length for all queries,
+// values and gradients take the line loop (values_line): the candidates of each slab of cells
+// are copied once and shared.
 #pragma once
 
 #include <Eigen/Dense>
