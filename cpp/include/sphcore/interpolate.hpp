@@ -1957,12 +1957,16 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       double* w = cand.scratch.data();
       double count = 0;  // a double so that the loop vectorises; exact below 2^53
       double s0 = 0, a0 = 0;
-      if constexpr (Mode == SmoothingMode::query) {
-        // Three passes: squared distances (vectorised), the indices inside the support
-        // (branch-free compaction), then the kernel and the sums on those only (vectorised).
-        // One norm for the whole query: applied once, after the sums.
+      // Per-particle smoothing lengths (one per query returned above, through values_at_point).
+      const double* inverse_h = cand.inverse_h.data();
+      const double* norm = cand.norm.data();
+      const double* hs = cand.h.data();
+      if (!symmetric) {
+        // Three passes: squared distances, the pairs inside each particle's own reach
+        // (branch-free compaction), then the kernel and the sums on those only.
         double* r2s = cand.scratch.data();
         Index* inside = cand.selected.data();
+        const double* reach2 = cand.reach2.data();
         SPHCORE_SIMD
         for (Index t = 0; t < n; ++t) {
           double r2 = 0;
@@ -1972,21 +1976,19 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         Index k = 0;
         for (Index t = 0; t < n; ++t) {
           inside[k] = t;
-          k += r2s[t] <= cut2 ? 1 : 0;
+          k += r2s[t] <= reach2[t] ? 1 : 0;
         }
         w = cand.kernel_values.data();
         SPHCORE_SIMD_REDUCTION(+ : count, s0, a0)
         for (Index u = 0; u < k; ++u) {
           const Index t = inside[u];
-          const double q = std::sqrt(r2s[t]) * query_inverse_h;
-          const double f = kernel.template f<D>(q);
+          const double q = std::sqrt(r2s[t]) * inverse_h[t];
+          const double f = norm[t] * kernel.template f<D>(q);
           count += q <= R ? 1.0 : 0.0;
           s0 += weight[t] * f;
           a0 += weighted[t] * f;
           w[u] = f;
         }
-        s0 *= query_norm;
-        a0 *= query_norm;
         acc.count = static_cast<std::int64_t>(count);
         acc.s0 = s0;
         acc.a0[0] = a0;
@@ -1995,76 +1997,32 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           double sum = 0;
           SPHCORE_SIMD_REDUCTION(+ : sum)
           for (Index u = 0; u < k; ++u) sum += A[inside[u]] * w[u];
-          acc.a0[f] = sum * query_norm;
+          acc.a0[f] = sum;
         }
         return;
       } else {
-        const double* inverse_h = cand.inverse_h.data();
-        const double* norm = cand.norm.data();
-        const double* hs = cand.h.data();
-        if (!symmetric) {
-          // The three passes of the constant-h loop, with each particle's own reach.
-          double* r2s = cand.scratch.data();
-          Index* inside = cand.selected.data();
-          const double* reach2 = cand.reach2.data();
-          SPHCORE_SIMD
-          for (Index t = 0; t < n; ++t) {
-            double r2 = 0;
-            for (int a = 0; a < D; ++a) r2 += (y[a] - X[a][t]) * (y[a] - X[a][t]);
-            r2s[t] = r2;
-          }
-          Index k = 0;
-          for (Index t = 0; t < n; ++t) {
-            inside[k] = t;
-            k += r2s[t] <= reach2[t] ? 1 : 0;
-          }
-          w = cand.kernel_values.data();
-          SPHCORE_SIMD_REDUCTION(+ : count, s0, a0)
-          for (Index u = 0; u < k; ++u) {
-            const Index t = inside[u];
-            const double q = std::sqrt(r2s[t]) * inverse_h[t];
-            const double f = norm[t] * kernel.template f<D>(q);
-            count += q <= R ? 1.0 : 0.0;
-            s0 += weight[t] * f;
-            a0 += weighted[t] * f;
-            w[u] = f;
-          }
-          acc.count = static_cast<std::int64_t>(count);
-          acc.s0 = s0;
-          acc.a0[0] = a0;
-          for (Index f = 1; f < nf; ++f) {
-            const double* A = weighted + f * capacity;
-            double sum = 0;
-            SPHCORE_SIMD_REDUCTION(+ : sum)
-            for (Index u = 0; u < k; ++u) sum += A[inside[u]] * w[u];
-            acc.a0[f] = sum;
-          }
-          return;
-        } else {
-          SPHCORE_SIMD_REDUCTION(+ : count, s0, a0)
-          for (Index t = 0; t < n; ++t) {
-            double r2 = 0;
-            for (int a = 0; a < D; ++a) r2 += (y[a] - X[a][t]) * (y[a] - X[a][t]);
-            const double hij = 0.5 * (hq + hs[t]);
-            const double q = std::sqrt(r2) / hij;
-            const double f = sigma * detail::inverse_power<D>(hij) * kernel.template f<D>(q);
-            count += q <= R ? 1.0 : 0.0;
-            s0 += weight[t] * f;
-            a0 += weighted[t] * f;
-            w[t] = f;
-          }
+        SPHCORE_SIMD_REDUCTION(+ : count, s0, a0)
+        for (Index t = 0; t < n; ++t) {
+          double r2 = 0;
+          for (int a = 0; a < D; ++a) r2 += (y[a] - X[a][t]) * (y[a] - X[a][t]);
+          const double hij = 0.5 * (hq + hs[t]);
+          const double q = std::sqrt(r2) / hij;
+          const double f = sigma * detail::inverse_power<D>(hij) * kernel.template f<D>(q);
+          count += q <= R ? 1.0 : 0.0;
+          s0 += weight[t] * f;
+          a0 += weighted[t] * f;
+          w[t] = f;
         }
       }
       acc.count = static_cast<std::int64_t>(count);
       acc.s0 = s0;
       acc.a0[0] = a0;
-      const double scale = Mode == SmoothingMode::query ? query_norm : 1.0;
       for (Index f = 1; f < nf; ++f) {
         const double* A = weighted + f * capacity;
         double sum = 0;
         SPHCORE_SIMD_REDUCTION(+ : sum)
         for (Index t = 0; t < n; ++t) sum += A[t] * w[t];
-        acc.a0[f] = sum * scale;
+        acc.a0[f] = sum;
       }
       return;
     }
