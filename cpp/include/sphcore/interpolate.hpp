@@ -1958,14 +1958,16 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       double count = 0;  // a double so that the loop vectorises; exact below 2^53
       double s0 = 0, a0 = 0;
       // Per-particle smoothing lengths (one per query returned above, through values_at_point).
+      // The pairs summed are inside[0 .. k); w holds their kernel values.
       const double* inverse_h = cand.inverse_h.data();
       const double* norm = cand.norm.data();
       const double* hs = cand.h.data();
+      Index* inside = cand.selected.data();
+      Index k = n;
       if (!symmetric) {
         // Three passes: squared distances, the pairs inside each particle's own reach
         // (branch-free compaction), then the kernel and the sums on those only.
         double* r2s = cand.scratch.data();
-        Index* inside = cand.selected.data();
         const double* reach2 = cand.reach2.data();
         SPHCORE_SIMD
         for (Index t = 0; t < n; ++t) {
@@ -1973,7 +1975,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           for (int a = 0; a < D; ++a) r2 += (y[a] - X[a][t]) * (y[a] - X[a][t]);
           r2s[t] = r2;
         }
-        Index k = 0;
+        k = 0;
         for (Index t = 0; t < n; ++t) {
           inside[k] = t;
           k += r2s[t] <= reach2[t] ? 1 : 0;
@@ -1989,18 +1991,8 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           a0 += weighted[t] * f;
           w[u] = f;
         }
-        acc.count = static_cast<std::int64_t>(count);
-        acc.s0 = s0;
-        acc.a0[0] = a0;
-        for (Index f = 1; f < nf; ++f) {
-          const double* A = weighted + f * capacity;
-          double sum = 0;
-          SPHCORE_SIMD_REDUCTION(+ : sum)
-          for (Index u = 0; u < k; ++u) sum += A[inside[u]] * w[u];
-          acc.a0[f] = sum;
-        }
-        return;
       } else {
+        // Every candidate, each pair with its own mean smoothing length.
         SPHCORE_SIMD_REDUCTION(+ : count, s0, a0)
         for (Index t = 0; t < n; ++t) {
           double r2 = 0;
@@ -2013,6 +2005,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           a0 += weighted[t] * f;
           w[t] = f;
         }
+        for (Index t = 0; t < n; ++t) inside[t] = t;
       }
       acc.count = static_cast<std::int64_t>(count);
       acc.s0 = s0;
@@ -2021,7 +2014,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         const double* A = weighted + f * capacity;
         double sum = 0;
         SPHCORE_SIMD_REDUCTION(+ : sum)
-        for (Index t = 0; t < n; ++t) sum += A[t] * w[t];
+        for (Index u = 0; u < k; ++u) sum += A[inside[u]] * w[u];
         acc.a0[f] = sum;
       }
       return;
