@@ -784,16 +784,8 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   void gather(const Job& job, const Point& lo, const Point& hi, double radius, bool per_particle,
               Candidates& cand) const {
     // One walk, recording the ranges; then the copy.
-    Index rows = 0, count = 0;
-    auto record = [&](Index begin, Index end, const Point& shift) {
-      if (rows == Index(cand.row_begin.size())) cand.grow_rows(rows + 1);
-      cand.row_begin[rows] = begin;
-      cand.row_end[rows] = end;
-      for (int a = 0; a < D; ++a) cand.row_shift[rows * D + a] = shift[a];
-      ++rows;
-      count += end - begin;
-    };
-    if (!search_.for_each_range_near(lo, hi, radius, record)) search_.for_each_candidate_range(lo, hi, radius, record);
+    Index rows = 0;
+    const Index count = record_rows(cand, lo, hi, radius, true, rows);
     cand.grow(count, job.nf, per_particle);
     const Index capacity = Index(cand.weight.size());
     Index t = 0;
@@ -946,11 +938,11 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     }
   }
 
-  // The rows near the box of a cell (the cached ones when the cell and radius are those cached).
-  void cache_rows(Candidates& cand, const std::array<Index, D>& cell, const Point& lo, const Point& hi,
-                  double search_radius) const {
-    if (cand.reusable && cand.cell == cell && cand.radius == search_radius) return;
-    Index rows = 0, count = 0;
+  // Records in cand.row_* the candidate ranges near the box [lo, hi] (with `near`, by the
+  // search's short walk where it applies) and their count in `rows`; returns the candidates.
+  Index record_rows(Candidates& cand, const Point& lo, const Point& hi, double radius, bool near, Index& rows) const {
+    Index count = 0;
+    rows = 0;
     auto record = [&](Index begin, Index end, const Point& shift) {
       if (rows == Index(cand.row_begin.size())) cand.grow_rows(rows + 1);
       cand.row_begin[rows] = begin;
@@ -959,9 +951,18 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       ++rows;
       count += end - begin;
     };
+    if (!(near && search_.for_each_range_near(lo, hi, radius, record)))
+      search_.for_each_candidate_range(lo, hi, radius, record);
+    return count;
+  }
+
+  // The rows near the box of a cell (the cached ones when the cell and radius are those cached).
+  void cache_rows(Candidates& cand, const std::array<Index, D>& cell, const Point& lo, const Point& hi,
+                  double search_radius) const {
+    if (cand.reusable && cand.cell == cell && cand.radius == search_radius) return;
     cand.reusable = false;  // until the walk has completed
-    if (!search_.for_each_range_near(lo, hi, search_radius, record))
-      search_.for_each_candidate_range(lo, hi, search_radius, record);
+    Index rows = 0;
+    const Index count = record_rows(cand, lo, hi, search_radius, true, rows);
     cand.rows = rows;
     cand.size = count;
     cand.reusable = true;
@@ -1604,15 +1605,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     } else {
       cand.reusable = false;
       Index rows = 0;
-      auto visit = [&](Index begin, Index end, const Point& shift) {
-        if (rows == Index(cand.row_begin.size())) cand.grow_rows(rows + 1);
-        cand.row_begin[rows] = begin;
-        cand.row_end[rows] = end;
-        for (int a = 0; a < D; ++a) cand.row_shift[rows * D + a] = shift[a];
-        ++rows;
-        total += end - begin;
-      };
-      search_.for_each_candidate_range(y, y, search_radius, visit);
+      total = record_rows(cand, y, y, search_radius, false, rows);
       pass.rows = rows;
     }
     cand.grow_selection(total + 2 * kLanes);
