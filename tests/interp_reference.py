@@ -13,6 +13,10 @@ import numpy as np
 
 from sphcore import reference
 
+#: The rank tests of the corrections (sphcore/correction.hpp): a correction matrix whose smallest
+#: singular value (Bonet-Lok) or eigenvalue (linear) is below this fraction of its size is singular.
+RANK_TOLERANCE = 1e-12
+
 
 def separations(positions, at, box=None):
     """dx[i, j] = at[i] - positions[j], minimum image on periodic axes; shape (M, N, D)."""
@@ -65,7 +69,8 @@ def summation(
     max_condition=1e10,
 ):
     """Values (M, F), gradients (M, F, D), neighbour counts (M,), kernel sums (M,) and condition
-    numbers (M,) by brute force. ``values`` has shape (N, F)."""
+    numbers (M,) by brute force. ``values`` has shape (N, F). The corrections follow the definitions
+    in sphcore/correction.hpp: centred moments, singular below D + 1 neighbours or by rank."""
     params = params or {}
     positions = np.asarray(positions, dtype=float)
     at = np.asarray(at, dtype=float)
@@ -88,7 +93,7 @@ def summation(
     with np.errstate(invalid="ignore", divide="ignore"):
         s1 = vg.sum(axis=1)  # (M, D)
         shepard_values = a0 / s0[:, None]
-        shepard_grads = (s0[:, None, None] * ag - a0[:, :, None] * s1[:, None, :]) / (s0**2)[:, None, None]
+        shepard_grads = (ag - shepard_values[:, :, None] * s1[:, None, :]) / s0[:, None, None]
     empty = s0 == 0
     shepard_values[empty] = np.nan
     shepard_grads[empty] = np.nan
@@ -102,33 +107,42 @@ def summation(
     out_grads = shepard_grads.copy()
     d = -dx  # x_j - y
     for i in range(m):
-        if empty[i]:
-            condition[i] = np.inf
+        condition[i] = np.inf
+        inside = support[i]
+        # Fewer than D + 1 particles in the support: the correction matrix is singular.
+        if empty[i] or inside.sum() < dim + 1:
             continue
+        V, Vw, di = volumes[inside], vw[i][inside], d[i][inside]
+        # Centred moments: separations from one neighbour, then from the kernel-weighted centroid.
+        offset = Vw @ (di - di[0]) / s0[i]
+        centroid = di[0] + offset
+        e = (di - di[0]) - offset
         if correction == "linear":
-            P = np.concatenate([np.ones((n, 1)), d[i]], axis=1)  # (N, D+1)
-            M = np.einsum("j,ja,jb->ab", vw[i], P, P)
-            rhs = np.einsum("j,ja,jf->af", vw[i], P, values)
-            # Condition number after scaling d by the kernel-weighted RMS distance.
-            trace = np.trace(M[1:, 1:])
-            scale = np.sqrt(trace / M[0, 0]) if trace > 0 else 1.0
-            S = np.diag([1.0] + [1.0 / scale] * dim)
-            Ms = S @ M @ S
-            eig = np.linalg.eigvalsh(Ms)
-            condition[i] = eig[-1] / eig[0] if eig[0] > 0 else np.inf
+            C = np.einsum("j,ja,jb->ab", Vw, e, e) / s0[i]
+            spread = np.trace(C)
+            if spread > 0:
+                lam = np.linalg.eigvalsh(C / spread)
+                if lam[0] > RANK_TOLERANCE:
+                    condition[i] = (1.0 + centroid @ centroid / spread) / lam[0]
             if condition[i] <= max_condition:
-                z = S @ np.linalg.solve(Ms, S @ rhs)  # (D+1, F)
-                out_values[i] = z[0]
-                out_grads[i] = z[1:].T
+                b = np.einsum("j,ja,jf->af", Vw, e, values[inside]) / s0[i]  # (D, F)
+                g = np.linalg.solve(C, b)  # (D, F)
+                out_values[i] = a0[i] / s0[i] - centroid @ g
+                out_grads[i] = g.T
         elif correction == "bonet_lok":
             # Gradient of the Shepard kernel W / s0, then the correction matrix.
-            gtilde = (grad[i] * s0[i] - w[i][:, None] * s1[i][None, :]) / s0[i] ** 2  # (N, D)
-            G = np.einsum("j,jk,jl->kl", volumes, gtilde, d[i])
+            mean_slope = s1[i] / s0[i]
+            gtilde = (grad[i][inside] - w[i][inside][:, None] * mean_slope[None, :]) / s0[i]  # (n, D)
+            G = np.einsum("j,jk,jl->kl", V, gtilde, e)
+            size = np.sum(
+                V * (np.linalg.norm(grad[i][inside], axis=1) + w[i][inside] * np.linalg.norm(mean_slope))
+                * np.linalg.norm(e, axis=1)
+            ) / s0[i]
             singular = np.linalg.svd(G, compute_uv=False)
-            condition[i] = singular[0] / singular[-1] if singular[-1] > 0 else np.inf
+            if singular[-1] > RANK_TOLERANCE * size:
+                condition[i] = singular[0] / singular[-1]
             if condition[i] <= max_condition:
-                gt = np.einsum("j,jk,jf->fk", volumes, gtilde, values)  # (F, D)
-                out_grads[i] = np.linalg.solve(G, gt.T).T
+                out_grads[i] = np.linalg.solve(G, shepard_grads[i].T).T
         else:
             raise ValueError(correction)
     return out_values, out_grads, count, s0, condition

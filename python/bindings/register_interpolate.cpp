@@ -78,7 +78,7 @@ class PyNeighbourSum {
   py::tuple evaluate(const DoubleArray& fields, const DoubleArray& volumes, const DoubleArray& at,
                      const DoubleArray& h_query, const std::string& h_mode, const std::string& correction,
                      bool normalize, bool want_values, bool want_gradients, bool diagnostics, double max_condition,
-                     int threads, Index chunk_size) const {
+                     int threads) const {
     require_rows("fields", fields, 2, n_);
     require_rows("volumes", volumes, 1, n_);
     if (at.ndim() != 2 || at.shape(1) != dim_) throw std::invalid_argument("at must have shape (M, D)");
@@ -91,7 +91,6 @@ class PyNeighbourSum {
     request.smoothing = smoothing_mode(h_mode);
     request.max_condition = max_condition;
     request.threads = threads;
-    request.chunk_size = chunk_size;
     if (normalize && request.correction != sphcore::Correction::none)
       throw std::invalid_argument("normalize cannot be combined with a correction");
 
@@ -210,7 +209,6 @@ void register_interpolate(py::module_& m) {
       .def("evaluate", &PyNeighbourSum::evaluate, py::arg("fields"), py::arg("volumes"), py::arg("at"),
            py::arg("h_query"), py::arg("h_mode"), py::arg("correction"), py::arg("normalize"), py::arg("values"),
            py::arg("gradients"), py::arg("diagnostics"), py::arg("max_condition"), py::arg("threads"),
-           py::arg("chunk_size") = Index(8192),
            "Returns (values | None, gradients | None, neighbours | None, kernel_sum | None, condition | None).")
       .def("scatter_to_grid", &PyNeighbourSum::scatter_to_grid, py::arg("fields"), py::arg("volumes"), py::arg("lo"),
            py::arg("spacing"), py::arg("shape"), py::arg("normalize"), py::arg("threads"),

@@ -61,7 +61,6 @@ class NeighbourSum:
         diagnostics: bool,
         max_condition: float,
         threads: int,
-        chunk_size: int = ...,
     ) -> tuple[
         NDArray[np.float64] | None,
         NDArray[np.float64] | None,

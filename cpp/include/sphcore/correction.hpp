@@ -1,35 +1,45 @@
 // Corrections of SPH summation interpolants at a point y, from the kernel moments gathered there.
 //
-// Notation (sums over the particles j near y, V_j the particle volumes, W_j = W(y - x_j, h),
-// grad W_j its gradient with respect to y, d_j = x_j - y):
-//   s0 = sum V_j W_j                 s1 = sum V_j grad W_j            (D)
-//   m1 = sum V_j W_j d_j    (D)      m2 = sum V_j W_j d_j d_j^T       (D by D)
-//   g2 = sum V_j grad W_j d_j^T      (D by D, row k = derivative k)
-//   a0 = sum V_j A_j W_j             ag = sum V_j A_j grad W_j        (D)
-//   a1 = sum V_j A_j W_j d_j         (D)
-// for one field A. Every function here is pure and thread-safe.
+// Notation (sums over the particles j inside the support at y, V_j the particle volumes,
+// W_j = W(y - x_j, h), g_j = grad_y W_j, d_j = x_j - y):
+//   s0 = sum V_j W_j        s1 = sum V_j g_j   (D)      a0 = sum V_j A_j W_j   ag = sum V_j A_j g_j
+// for one field A. Every function here is pure and thread-safe; every quantity is divided by s0
+// before it is used, so that no result depends on the scale of the volumes.
 //
-// * Shepard: value a0 / s0; gradient of the Shepard interpolant (s0 ag - a0 s1) / s0^2.
-// * Bonet & Lok (1999), mixed correction: the gradient of the Shepard-normalised kernel, corrected
-//   by the matrix G = sum V_j grad W~_j d_j^T = (s0 g2 - s1 m1^T) / s0^2. Because the Shepard
-//   kernel sums to one, sum V_j grad W~_j = 0 exactly, so the result G^-1 (s0 ag - a0 s1) / s0^2 is
-//   the exact gradient of every linear field, at any point.
-// * Linear reproducing kernel (first-order MLS/RK with the implicit gradient): solves
-//   M [A(y); grad A(y)] = [a0; a1] with the moment matrix M = [[s0, m1^T], [m1, m2]], i.e. the
-//   kernel-weighted least-squares fit of A_j = A(y) + grad A . d_j. Reproduces every linear field
-//   exactly, value and gradient.
+// * Shepard: value a0 / s0; gradient of the Shepard interpolant (ag - (a0 / s0) s1) / s0.
+// * The corrections are formed from centred moments, in a second pass over the pairs (the
+//   records below): c = sum V_j W_j d_j / s0 is the neighbours' kernel-weighted centroid (relative
+//   to y) and e_j = d_j - c. The separations are first taken from one neighbour (the anchor), so
+//   neighbours at one point give e_j = 0 exactly and nothing cancels.
+// * Bonet & Lok (1999), mixed correction: the gradient of the Shepard-normalised kernel
+//   W~_j = W_j / s0, corrected by G = sum V_j grad W~_j e_j^T (= sum V_j grad W~_j d_j^T, since
+//   sum V_j grad W~_j = 0): the result G^-1 (ag - (a0 / s0) s1) / s0 is the exact gradient of every
+//   linear field, at any point.
+// * Linear reproducing kernel (first-order MLS/RK with the implicit gradient): the
+//   kernel-weighted least-squares fit A_j = A(y) + grad A . d_j, solved in centred form:
+//   grad A = C^-1 sum V_j A_j W_j e_j / s0 with the covariance C = sum V_j W_j e_j e_j^T / s0, and
+//   A(y) = a0 / s0 - grad A . c. Reproduces every linear field exactly, value and gradient.
 //
-// Defined results: where s0 == 0 (no particle contributes) everything is NaN. Where the correction
-// matrix has a 2-norm condition number above `max_condition` (or is singular), the Shepard value
-// and Shepard gradient are returned instead; the condition number is reported so that callers can
-// see where that happened. The linear moment matrix is conditioned after scaling d_j by the
-// kernel-weighted RMS distance sqrt(trace(m2) / s0), which makes the number independent of units.
+// Defined results: where s0 == 0 (no particle contributes) everything is NaN. A correction matrix
+// is singular, reported with condition infinity, when fewer than D + 1 particles are inside the
+// support, or when it is numerically rank-deficient: Bonet-Lok's smallest singular value below
+// kRankTolerance times the size of the sum that forms G (sum V_j (|g_j| + W_j |s1| / s0) |e_j| / s0),
+// the linear covariance's smallest eigenvalue below kRankTolerance times its trace. Where the matrix
+// is singular or its condition number exceeds `max_condition`, the Shepard value and gradient are
+// returned instead. The condition numbers: Bonet-Lok's is the 2-norm condition of G; the linear
+// correction's is that of the centred moment matrix [[1, 0], [0, C / s^2]], lengths scaled by the
+// kernel-weighted RMS distance s from y (s^2 = trace(C) + |c|^2), which is s^2 / lambda_min(C):
+// independent of units, and large both for flat neighbourhoods and for points far outside them.
 #pragma once
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <vector>
+
+#include "sphcore/types.hpp"
 
 namespace sphcore {
 
@@ -60,30 +70,6 @@ Eigen::Matrix<double, N, 1> singular_values(Eigen::Matrix<double, N, N> A) {
   for (int k = 0; k < N; ++k) sigma(k) = A.col(k).norm();
   std::sort(sigma.data(), sigma.data() + N, [](double a, double b) { return a > b; });
   return sigma;
-}
-
-/// Condition number of the Bonet-Lok matrix G (D by D); infinity if singular.
-template <int D>
-double bonet_lok_condition(const Eigen::Matrix<double, D, D>& G) {
-  if (!G.allFinite()) return std::numeric_limits<double>::infinity();
-  const Eigen::Matrix<double, D, 1> s = singular_values<D>(G);
-  const double smallest = s(D - 1), largest = s(0);
-  if (!(smallest > 0)) return std::numeric_limits<double>::infinity();
-  return largest / smallest;
-}
-
-/// The linear moment matrix, scaled to unit length; `scale` receives the length used.
-template <int D>
-Eigen::Matrix<double, D + 1, D + 1> scaled_moment_matrix(double s0, const Eigen::Matrix<double, D, 1>& m1,
-                                                         const Eigen::Matrix<double, D, D>& m2, double& scale) {
-  const double trace = m2.trace();
-  scale = (s0 > 0 && trace > 0) ? std::sqrt(trace / s0) : 1.0;
-  Eigen::Matrix<double, D + 1, D + 1> M;
-  M(0, 0) = s0;
-  M.template block<D, 1>(1, 0) = m1 / scale;
-  M.template block<1, D>(0, 1) = m1.transpose() / scale;
-  M.template block<D, D>(1, 1) = m2 / (scale * scale);
-  return M;
 }
 
 /// Eigenvalues of a small symmetric matrix by cyclic Jacobi rotations (accurate to a few ulps of
@@ -120,14 +106,91 @@ Eigen::Matrix<double, N, 1> symmetric_eigenvalues(Eigen::Matrix<double, N, N> A)
   return lambda;
 }
 
-/// Condition number of a symmetric positive semi-definite matrix; infinity if singular.
-template <int N>
-double symmetric_condition(const Eigen::Matrix<double, N, N>& M) {
-  if (!M.allFinite()) return std::numeric_limits<double>::infinity();
-  const Eigen::Matrix<double, N, 1> lambda = symmetric_eigenvalues<N>(M);
-  const double smallest = lambda(0), largest = std::abs(lambda(N - 1));
-  if (!(smallest > 0)) return std::numeric_limits<double>::infinity();
-  return largest / smallest;
+/// Relative threshold of the rank tests (see the header comment): far above the rounding of the
+/// sums that form the matrices (a few units in the last place per pair), far below any
+/// correction matrix worth inverting.
+inline constexpr double kRankTolerance = 1e-12;
+
+/// The in-support pairs of one query, recorded by the pair loop for the corrections' second
+/// pass: per pair d = x_j - y (D), W_j, g_j = grad_y W_j (D), V_j, then V_j A_j for each field.
+template <int D>
+class PairRecords {
+ public:
+  void start(std::int64_t fields) {
+    stride_ = 2 * D + 2 + fields;
+    size_ = 0;
+  }
+  double* add() {  // room for one pair
+    const std::size_t need = static_cast<std::size_t>((size_ + 1) * stride_);
+    if (data_.size() < need) data_.resize(std::max<std::size_t>(need, 2 * data_.size()));
+    return data_.data() + (size_++) * stride_;
+  }
+  /// Appends a pair; returns where its fields' V_j A_j go.
+  double* add(const Vector<double, D>& d, double w, const Vector<double, D>& g, double V) {
+    double* r = add();
+    for (int a = 0; a < D; ++a) r[a] = d[a];
+    r[D] = w;
+    for (int a = 0; a < D; ++a) r[D + 1 + a] = g[a];
+    r[2 * D + 1] = V;
+    return r + 2 * D + 2;
+  }
+  std::int64_t size() const { return size_; }
+  std::int64_t fields() const { return stride_ - (2 * D + 2); }
+  const double* operator[](std::int64_t k) const { return data_.data() + k * stride_; }
+
+ private:
+  std::vector<double> data_;
+  std::int64_t stride_ = 0, size_ = 0;
+};
+
+/// The centred moments of the corrections (see the header comment), all divided by s0.
+template <int D>
+struct CentredMoments {
+  Vector<double, D> centroid = Vector<double, D>::Zero();                  // c, relative to y
+  Eigen::Matrix<double, D, D> covariance = Eigen::Matrix<double, D, D>::Zero();  // C
+  Eigen::Matrix<double, D, D> bonet_lok = Eigen::Matrix<double, D, D>::Zero();   // G
+  double bonet_lok_size = 0;  // sum V_j (|g_j| + W_j |s1| / s0) |e_j| / s0
+};
+
+/// Second pass over the recorded pairs, given s0 > 0 and s1 from the first. `field_moments`
+/// receives sum V_j A_j W_j e_j / s0 for each field (#fields by D) when `linear`.
+template <int D>
+CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const Vector<double, D>& s1, bool linear,
+                                  double* field_moments) {
+  CentredMoments<D> out;
+  const std::int64_t n = pairs.size(), nf = pairs.fields();
+  if (n == 0 || !(s0 > 0)) return out;
+  const Eigen::Map<const Vector<double, D>> anchor(pairs[0]);
+  Vector<double, D> offset = Vector<double, D>::Zero();  // sum V W (d - anchor)
+  for (std::int64_t k = 0; k < n; ++k) {
+    const double* r = pairs[k];
+    for (int a = 0; a < D; ++a) offset[a] += r[2 * D + 1] * r[D] * (r[a] - anchor[a]);
+  }
+  offset /= s0;
+  out.centroid = anchor + offset;
+  const Vector<double, D> mean_slope = s1 / s0;
+  const double slope_size = mean_slope.norm();
+  if (linear) std::fill(field_moments, field_moments + nf * D, 0.0);
+  for (std::int64_t k = 0; k < n; ++k) {
+    const double* r = pairs[k];
+    Vector<double, D> e, g;
+    for (int a = 0; a < D; ++a) {
+      e[a] = (r[a] - anchor[a]) - offset[a];
+      g[a] = r[D + 1 + a];
+    }
+    const double w = r[D], V = r[2 * D + 1];
+    const Vector<double, D> shepard_slope = (g - w * mean_slope) / s0;  // grad W~_j
+    out.bonet_lok.noalias() += V * (shepard_slope * e.transpose());
+    out.bonet_lok_size += V * (g.norm() + w * slope_size) / s0 * e.norm();
+    if (linear) {
+      out.covariance.noalias() += (V * w / s0) * (e * e.transpose());
+      for (std::int64_t f = 0; f < nf; ++f) {
+        const double scaled = r[2 * D + 2 + f] * w / s0;
+        for (int a = 0; a < D; ++a) field_moments[f * D + a] += scaled * e[a];
+      }
+    }
+  }
+  return out;
 }
 
 }  // namespace sphcore

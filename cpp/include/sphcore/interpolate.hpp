@@ -14,12 +14,14 @@
 //   particle   h_j, each particle's own (scatter, what SPLASH and sarracen render with)
 //   symmetric  (h_i + h_j) / 2
 //
-// Threads and determinism: queries are processed in the spatial order of the grid, in chunks;
-// within a chunk OpenMP shares out the queries, and each output row is written by exactly one
-// thread after a fixed-order summation, so results are bit-identical for any thread count.
-// Between chunks the caller's should_stop() is called on the calling thread; when it returns true
-// the evaluation stops and returns false (outputs are then incomplete). No exception escapes an
-// OpenMP region: the first one is captured and rethrown after it. No allocation per query.
+// Threads and determinism: queries are processed in the spatial order of the grid; OpenMP shares
+// out small units of work (blocks of queries), and each output row is written by exactly one
+// thread after a fixed-order summation, so results are bit-identical for any thread count. The
+// thread count is capped at the processors available. Between two units of its own work the
+// calling thread calls the caller's should_stop(), at most every few milliseconds of wall time;
+// when it returns true every thread skips the units left, and the evaluation returns false
+// (outputs are then incomplete). No exception escapes an OpenMP region: the first one is
+// captured and rethrown after it. No allocation per query.
 //
 // Thread safety: a NeighbourSum is immutable once built; evaluate() may be called concurrently.
 //
@@ -40,6 +42,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <atomic>
+#include <chrono>
 #include <exception>
 #include <limits>
 #include <stdexcept>
@@ -99,8 +103,7 @@ struct InterpolationRequest {
   Correction correction = Correction::none;
   SmoothingMode smoothing = SmoothingMode::particle;
   double max_condition = 1e10;  // above it a correction falls back to Shepard
-  int threads = 1;
-  Index chunk_size = 8192;  // queries between two should_stop() calls
+  int threads = 1;  // capped at the processors available
 };
 
 /// Caller-owned output buffers, row-major; a null pointer means "not wanted".
@@ -126,6 +129,47 @@ inline int max_threads() {
 }
 
 namespace detail {
+
+/// Threads to use for a request of `requested`: at least 1, at most the processors available.
+inline int usable_threads(int requested) {
+#ifdef _OPENMP
+  return std::max(1, std::min(requested, omp_get_num_procs()));
+#else
+  (void)requested;
+  return 1;
+#endif
+}
+
+/// Stops long loops promptly. Every thread calls stopped() before a unit of work and skips the
+/// unit once it is true; poll() after each unit asks the caller's should_stop(), only on the
+/// calling thread (OpenMP's thread 0, which may re-enter the interpreter) and at most every
+/// kInterval of wall time, so a stop takes effect within one unit of work of each thread.
+class Interrupt {
+ public:
+  static constexpr std::chrono::milliseconds kInterval{20};
+
+  template <class StopFn>
+  explicit Interrupt(StopFn& should_stop)
+      : function_(&should_stop), call_([](void* f) { return static_cast<bool>((*static_cast<StopFn*>(f))()); }),
+        last_(std::chrono::steady_clock::now()) {}
+
+  bool stopped() const { return stopped_.load(std::memory_order_relaxed); }
+  void poll() {
+#ifdef _OPENMP
+    if (omp_get_thread_num() != 0) return;
+#endif
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < kInterval) return;
+    last_ = now;
+    if (call_(function_)) stopped_.store(true, std::memory_order_relaxed);
+  }
+
+ private:
+  void* function_;
+  bool (*call_)(void*);
+  std::chrono::steady_clock::time_point last_;
+  std::atomic<bool> stopped_{false};
+};
 
 #ifdef SPHCORE_X86_DISPATCH
 // Whether the AVX-512 loops run: the CPU has AVX-512F and the environment variable
@@ -159,6 +203,11 @@ inline Index floor_index(double v) {
   const Index i = static_cast<Index>(v);
   return i - (v < double(i) ? 1 : 0);
 }
+// v (a whole number) as an Index, clamped far inside the representable range.
+inline Index clamped_index(double v) {
+  const double bound = 4.0e18;
+  return static_cast<Index>(std::max(-bound, std::min(bound, v)));
+}
 inline Index ceil_index(double v) {
   const Index i = static_cast<Index>(v);
   return i + (v > double(i) ? 1 : 0);
@@ -168,7 +217,9 @@ inline Index ceil_index(double v) {
 // correction moments (gradients and corrections).
 enum class Moments { values, full };
 
-// Per-query accumulators, in one caller-provided buffer (allocated once per thread).
+// Per-query accumulators, in one caller-provided buffer (allocated once per thread). With a
+// correction, the pair loop also records the pairs inside the support for the second pass
+// (correction.hpp); a1 then receives the centred field moments.
 template <int D>
 struct Accumulator {
   double s0 = 0;
@@ -176,12 +227,13 @@ struct Accumulator {
   double* a0;  // F
   double* ag;  // F * D
   double* a1;  // F * D
-  Vector<double, D> s1, m1;
-  Eigen::Matrix<double, D, D> m2, g2;
+  Vector<double, D> s1;
+  PairRecords<D> pairs;
+  bool record = false;
 
   static Index buffer_size(Index fields) { return fields * (1 + 2 * D); }
   Accumulator(double* buffer, Index fields) : a0(buffer), ag(buffer + fields), a1(buffer + fields * (1 + D)) {}
-  void reset(Index fields, Moments moments) {
+  void reset(Index fields, Moments moments, bool corrected = false) {
     s0 = 0;
     count = 0;
     std::fill(a0, a0 + fields, 0.0);
@@ -189,12 +241,8 @@ struct Accumulator {
       std::fill(ag, ag + fields * D, 0.0);
       s1.setZero();
     }
-    if (moments == Moments::full) {
-      std::fill(a1, a1 + fields * D, 0.0);
-      m1.setZero();
-      m2.setZero();
-      g2.setZero();
-    }
+    record = moments == Moments::full && corrected;
+    if (record) pairs.start(fields);
   }
 };
 
@@ -357,14 +405,10 @@ class NeighbourSum {
       job.sorted_at = sorted_at.data();
       job.sorted_x = sorted_x.data();
     }
-    const Index chunk = std::max<Index>(request.chunk_size, 1);
-    const int threads = std::max(1, request.threads);
-    for (Index first = 0; first < m; first += chunk) {
-      if (first > 0 && should_stop()) return false;
-      const Index last = std::min(m, first + chunk);
-      dispatch(kernel, moments, mode, job, query_order.data(), first, last, threads);
-    }
-    return true;
+    detail::Interrupt interrupt(should_stop);
+    job.interrupt = &interrupt;
+    dispatch(kernel, moments, mode, job, query_order.data(), 0, m, detail::usable_threads(request.threads));
+    return !interrupt.stopped();
   }
 
  public:
@@ -387,6 +431,8 @@ class NeighbourSum {
     Index m = 1;
     for (int a = 0; a < D; ++a) {
       if (shape[a] < 1 || !(spacing[a] > 0)) throw std::invalid_argument("grid shape and spacing must be positive");
+      if (m > std::numeric_limits<Index>::max() / 8 / std::max<Index>(nf, 1) / shape[a])
+        throw std::invalid_argument("grid shape too large: its point count overflows");
       m *= shape[a];
     }
     std::fill(values, values + m * nf, 0.0);
@@ -416,20 +462,20 @@ class NeighbourSum {
       Index k_first = 0, k_last = 0;
       if (box_.periodic(0)) {
         const double L = box_.length[0];
-        k_first = static_cast<Index>(std::ceil((lo[0] - reach - x0) / L));
-        k_last = static_cast<Index>(std::floor((lo[0] + extent0 + reach - x0) / L));
+        k_first = detail::clamped_index(std::ceil((lo[0] - reach - x0) / L));
+        k_last = detail::clamped_index(std::floor((lo[0] + extent0 + reach - x0) / L));
       }
-      for (Index k = k_first; k <= k_last; ++k) {
+      for_each_image(x0, reach, box_.length[0], lo[0], spacing[0], shape[0], k_first, k_last, [&](Index k) {
         const double shift = box_.periodic(0) ? double(k) * box_.length[0] : 0.0;
         const double pos = x0 + shift;
-        if (pos + reach < lo[0] - spacing[0] || pos - reach > lo[0] + extent0 + spacing[0]) continue;
+        if (pos + reach < lo[0] - spacing[0] || pos - reach > lo[0] + extent0 + spacing[0]) return;
         const double cell = std::floor((pos - lo[0]) / spacing[0]);
         const Index point = static_cast<Index>(std::max(0.0, std::min(double(shape[0] - 1), cell)));
         entry_particle.push_back(s);
         entry_shift.push_back(shift);
         entry_bucket.push_back(point / run);
         ++bucket_start[point / run + 1];
-      }
+      });
     }
     for (Index b = 0; b < tasks; ++b) bucket_start[b + 1] += bucket_start[b];
     std::vector<Index> entries(entry_particle.size());
@@ -448,13 +494,12 @@ class NeighbourSum {
       grid[a] = coordinates[a].data();
     }
 
-    const Index chunk = std::max<Index>(1, 4096 / std::max<Index>(1, m / std::max<Index>(tasks, 1) / 64 + 1));
-    for (Index first = 0; first < tasks; first += chunk) {
-      if (first > 0 && should_stop()) return false;
-      const Index last = std::min(tasks, first + chunk);
+    detail::Interrupt interrupt(should_stop);
+    {
       std::exception_ptr error;
-SPHCORE_OMP(parallel for schedule(dynamic, 1) num_threads(std::max(1, threads)))
-      for (Index task = first; task < last; ++task) {
+SPHCORE_OMP(parallel for schedule(dynamic, 1) num_threads(detail::usable_threads(threads)))
+      for (Index task = 0; task < tasks; ++task) {
+        if (interrupt.stopped()) continue;
         try {
           const Index p0 = task * run, p1 = std::min(shape[0], p0 + run);
           const Index b0 = std::max<Index>(0, task - task_reach), b1 = std::min<Index>(tasks, task + task_reach + 1);
@@ -469,6 +514,7 @@ SPHCORE_OMP(parallel for schedule(dynamic, 1) num_threads(std::max(1, threads)))
                                            sigma * detail::inverse_power<D>(h), weight[s], weighted.data() + s * nf};
             scatter_axis<0>(kernel, particle, grid, lo, spacing, shape, p0, p1, nf, 0.0, Index(0), values, sums);
           }
+          interrupt.poll();
         } catch (...) {
 SPHCORE_OMP(critical(sphcore_scatter_error))
           if (!error) error = std::current_exception();
@@ -476,6 +522,7 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
       }
       if (error) std::rethrow_exception(error);
     }
+    if (interrupt.stopped()) return false;
     if (normalize) {
       const double nan = std::numeric_limits<double>::quiet_NaN();
       for (Index i = 0; i < m; ++i)
@@ -508,11 +555,12 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
     const double length = box_.length[Axis];
     if (Axis > 0 && box_.periodic(Axis)) {
       const double top = lo[Axis] + double(shape[Axis]) * spacing[Axis];
-      k_first = static_cast<Index>(std::ceil((lo[Axis] - extent - p.position[Axis]) / length));
-      k_last = static_cast<Index>(std::floor((top + extent - p.position[Axis]) / length));
+      k_first = detail::clamped_index(std::ceil((lo[Axis] - extent - p.position[Axis]) / length));
+      k_last = detail::clamped_index(std::floor((top + extent - p.position[Axis]) / length));
     }
     const Index limit_lo = Axis == 0 ? p0 : 0, limit_hi = Axis == 0 ? p1 - 1 : shape[Axis] - 1;
-    for (Index k = k_first; k <= k_last; ++k) {
+    for_each_image(p.position[Axis], extent, length, lo[Axis], spacing[Axis], shape[Axis], k_first, k_last,
+                   [&](Index k) {
       const double c = p.position[Axis] + (k != 0 ? double(k) * length : 0.0);
       // Point indices whose centre may lie within `extent` of c (one spare on each side; the
       // kernel is zero beyond its support).
@@ -520,7 +568,7 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
       // margin of reach2, and the kernel is zero beyond its support anyway).
       const double from = (c - extent - lo[Axis]) / spacing[Axis] - 0.5;
       const double to = (c + extent - lo[Axis]) / spacing[Axis] - 0.5;
-      if (!(from <= double(limit_hi) && to >= double(limit_lo))) continue;
+      if (!(from <= double(limit_hi) && to >= double(limit_lo))) return;
       const Index i0 = from <= double(limit_lo) ? limit_lo : detail::ceil_index(from);
       const Index i1 = to >= double(limit_hi) ? limit_hi : detail::floor_index(to);
       if constexpr (Axis + 1 < D) {
@@ -566,6 +614,29 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
           }
         }
       }
+    });
+  }
+
+  // Calls visit(k) for the periodic images k, in increasing order within [k_first, k_last], of a
+  // coordinate x whose `reach` may touch a grid point lo + (i + 1/2) spacing, i in [0, count).
+  // When the images outnumber the grid points (bounds much wider than the box), only the images
+  // near each grid point are visited, so the work follows the grid and not the bounds; otherwise
+  // every image is (the caller skips those that touch nothing).
+  template <class Visit>
+  static void for_each_image(double x, double reach, double length, double lo, double spacing, Index count,
+                             Index k_first, Index k_last, Visit&& visit) {
+    if (!(length > 0) || k_last - k_first <= count + 2) {
+      for (Index k = k_first; k <= k_last; ++k) visit(k);
+      return;
+    }
+    const double margin = reach * (1 + 1e-12);
+    Index done = k_first - 1;  // every image up to here has been visited
+    for (Index i = 0; i < count; ++i) {
+      const double g = lo + (double(i) + 0.5) * spacing;
+      const Index a = std::max(done + 1, detail::clamped_index(std::ceil((g - margin - x) / length)));
+      const Index b = std::min(k_last, detail::clamped_index(std::floor((g + margin - x) / length)));
+      for (Index k = a; k <= b; ++k) visit(k);
+      done = std::max(done, b);
     }
   }
 
@@ -617,6 +688,7 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
     // and of query_order[t] its
     const double* sorted_at = nullptr;   // coordinates (D per query)
     const Index* sorted_x = nullptr;     // and cell key (-1 outside the grid)
+    detail::Interrupt* interrupt = nullptr;
   };
 
   // Two pair loops per kernel and dimension: smoothing length per query or per particle
@@ -669,9 +741,11 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         LineBuffer line;
 SPHCORE_OMP(for schedule(dynamic, 1))
         for (Index task = 0; task < Index(tasks.size()) / 3; ++task) {
+          if (job.interrupt->stopped()) continue;
           try {
             this->template values_line<Mo>(kernel, job, query_order, tasks[3 * task], tasks[3 * task + 1],
                                            tasks[3 * task + 2], acc, candidates, line);
+            job.interrupt->poll();
           } catch (...) {
 SPHCORE_OMP(critical(sphcore_interpolate_error))
             if (!error) error = std::current_exception();
@@ -686,9 +760,11 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           const Index block = kValuesBlock, blocks = (last - first + block - 1) / block;
 SPHCORE_OMP(for schedule(dynamic, 1))
           for (Index blk = 0; blk < blocks; ++blk) {
+            if (job.interrupt->stopped()) continue;
             try {
               const Index b = first + blk * block;
               this->values_block(kernel, job, query_order, b, std::min(last, b + block), acc, candidates);
+              job.interrupt->poll();
             } catch (...) {
 SPHCORE_OMP(critical(sphcore_interpolate_error))
               if (!error) error = std::current_exception();
@@ -699,6 +775,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         detail::Accumulator<D> acc(buffer.data(), job.nf);
 SPHCORE_OMP(for schedule(dynamic, 64))
         for (Index t = first; t < last; ++t) {
+          if (job.interrupt->stopped()) continue;
           try {
             const Index i = query_order[t];
 #if defined(__GNUC__)
@@ -711,6 +788,7 @@ SPHCORE_OMP(for schedule(dynamic, 64))
 #endif
             query<Mo, Mode>(kernel, job, i, acc, candidates);
             finish<Mo>(job, i, acc);
+            job.interrupt->poll();
           } catch (...) {
 SPHCORE_OMP(critical(sphcore_interpolate_error))
             if (!error) error = std::current_exception();
@@ -1410,8 +1488,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     using detail::Moments;
     constexpr double R = double(Kernel::radius());
     const Index nf = job.nf;
-    const bool corrected = job.request.correction != Correction::none;
-    acc.reset(nf, Moments::full);
+    acc.reset(nf, Moments::full, job.request.correction != Correction::none);
     const Index* const position = cand.selected.data() + offset;
     for (Index u = 0; u < k; ++u) {
       const Index t = position[u];
@@ -1427,25 +1504,17 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       ++acc.count;
       const double w = norm * kernel.template f<D>(q);
       const double V = line.weight[t];
-      const double vw = V * w;
-      acc.s0 += vw;
+      acc.s0 += V * w;
       // grad_y W = dW/dr (y - x_j) / r, zero at r = 0.
       const double slope = r > 0 ? norm * inverse_h * kernel.template df<D>(q) / r : 0.0;
       const Point g = slope * dx;
       acc.s1 += V * g;
-      const Point d = -dx;  // x_j - y
-      if (corrected) {
-        acc.m1 += vw * d;
-        acc.m2.noalias() += vw * (d * d.transpose());
-        acc.g2.noalias() += V * (g * d.transpose());
-      }
+      double* recorded = acc.record ? acc.pairs.add(-dx, w, g, V) : nullptr;
       for (Index f = 0; f < nf; ++f) {
         const double A = f == 0 ? line.field[t] : job.weighted[line.slot[t] * nf + f];
         acc.a0[f] += A * w;
-        for (int a = 0; a < D; ++a) {
-          acc.ag[f * D + a] += A * g[a];
-          if (corrected) acc.a1[f * D + a] += A * w * d[a];
-        }
+        for (int a = 0; a < D; ++a) acc.ag[f * D + a] += A * g[a];
+        if (recorded) recorded[f] = A;
       }
     }
   }
@@ -1900,7 +1969,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     using detail::Moments;
     constexpr double R = double(Kernel::radius());
     const Index nf = job.nf;
-    acc.reset(nf, Mo);
+    acc.reset(nf, Mo, job.request.correction != Correction::none);
     const Point y = job.at.row(i).transpose();
     const double hq = job.h_query.size() == 1 ? job.h_query(0) : (job.h_query.size() ? job.h_query(i) : 0.0);
     const double sigma = kernel.sigma(D);
@@ -2047,17 +2116,12 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       const double slope = r > 0 ? norm * inverse_h * kernel.template df<D>(q) / r : 0.0;
       const Point g = slope * dx;
       acc.s1 += weight[t] * g;
-      const Point d = -dx;  // x_j - y
-      acc.m1 += vw * d;
-      acc.m2.noalias() += vw * (d * d.transpose());
-      acc.g2.noalias() += weight[t] * (g * d.transpose());
+      double* recorded = acc.record ? acc.pairs.add(-dx, w, g, weight[t]) : nullptr;
       for (Index f = 0; f < nf; ++f) {
         const double A = weighted[f * capacity + t];
         acc.a0[f] += A * w;
-        for (int a = 0; a < D; ++a) {
-          acc.ag[f * D + a] += A * g[a];
-          acc.a1[f * D + a] += A * w * d[a];
-        }
+        for (int a = 0; a < D; ++a) acc.ag[f * D + a] += A * g[a];
+        if (recorded) recorded[f] = A;
       }
     }
   }
@@ -2077,43 +2141,50 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     const bool empty = !(acc.s0 != 0);
 
     if (Mo == Moments::full && req.correction != Correction::none) {
-      double condition = nan;
-      bool use_shepard = empty;
-      if (req.correction == Correction::linear) {
-        double scale = 1;
-        const Eigen::Matrix<double, D + 1, D + 1> M = scaled_moment_matrix<D>(acc.s0, acc.m1, acc.m2, scale);
-        condition = symmetric_condition<D + 1>(M);
-        use_shepard = use_shepard || !(condition <= req.max_condition);
-        if (!use_shepard) {
-          const Eigen::LDLT<Eigen::Matrix<double, D + 1, D + 1>> solver(M);
-          for (Index f = 0; f < nf; ++f) {
-            Vector<double, D + 1> rhs;
-            rhs(0) = acc.a0[f];
-            for (int a = 0; a < D; ++a) rhs(1 + a) = acc.a1[f * D + a] / scale;
-            const Vector<double, D + 1> z = solver.solve(rhs);
-            if (values) values[f] = z(0);
-            if (grads)
-              for (int a = 0; a < D; ++a) grads[f * D + a] = z(1 + a) / scale;
+      const double inf = std::numeric_limits<double>::infinity();
+      double condition = inf;
+      bool use_shepard = true;
+      // Fewer than D + 1 particles in the support: both correction matrices are singular.
+      if (!empty && acc.count >= D + 1) {
+        const bool linear = req.correction == Correction::linear;
+        const CentredMoments<D> c = centred_moments<D>(acc.pairs, acc.s0, acc.s1, linear, acc.a1);
+        if (linear) {
+          const double spread = c.covariance.trace();
+          if (spread > 0) {
+            const Eigen::Matrix<double, D, D> unit = c.covariance / spread;
+            const Vector<double, D> lambda = symmetric_eigenvalues<D>(unit);
+            if (lambda(0) > kRankTolerance)
+              condition = (1.0 + c.centroid.squaredNorm() / spread) / lambda(0);
           }
-        }
-      } else {  // Bonet-Lok
-        Eigen::Matrix<double, D, D> G = (acc.s0 * acc.g2 - acc.s1 * acc.m1.transpose()) / (acc.s0 * acc.s0);
-        condition = empty ? std::numeric_limits<double>::infinity() : bonet_lok_condition<D>(G);
-        use_shepard = use_shepard || !(condition <= req.max_condition);
-        if (!use_shepard) {
-          const Eigen::PartialPivLU<Eigen::Matrix<double, D, D>> solver(G);
-          for (Index f = 0; f < nf; ++f) {
-            Vector<double, D> gt;
-            for (int a = 0; a < D; ++a)
-              gt(a) = (acc.s0 * acc.ag[f * D + a] - acc.a0[f] * acc.s1(a)) / (acc.s0 * acc.s0);
-            const Vector<double, D> g = solver.solve(gt);
-            if (values) values[f] = acc.a0[f] / acc.s0;
-            if (grads)
-              for (int a = 0; a < D; ++a) grads[f * D + a] = g(a);
+          use_shepard = !(condition <= req.max_condition);
+          if (!use_shepard) {
+            const Eigen::LDLT<Eigen::Matrix<double, D, D>> solver(c.covariance / spread);
+            for (Index f = 0; f < nf; ++f) {
+              const Vector<double, D> g = solver.solve(Eigen::Map<const Vector<double, D>>(acc.a1 + f * D)) / spread;
+              if (values) values[f] = acc.a0[f] / acc.s0 - g.dot(c.centroid);
+              if (grads)
+                for (int a = 0; a < D; ++a) grads[f * D + a] = g(a);
+            }
+          }
+        } else {  // Bonet-Lok
+          const Vector<double, D> sv = singular_values<D>(c.bonet_lok);
+          if (c.bonet_lok.allFinite() && sv(D - 1) > kRankTolerance * c.bonet_lok_size) condition = sv(0) / sv(D - 1);
+          use_shepard = !(condition <= req.max_condition);
+          if (!use_shepard) {
+            const Eigen::PartialPivLU<Eigen::Matrix<double, D, D>> solver(c.bonet_lok);
+            for (Index f = 0; f < nf; ++f) {
+              const double mean = acc.a0[f] / acc.s0;
+              Vector<double, D> gt;
+              for (int a = 0; a < D; ++a) gt(a) = (acc.ag[f * D + a] - mean * acc.s1(a)) / acc.s0;
+              const Vector<double, D> g = solver.solve(gt);
+              if (values) values[f] = mean;
+              if (grads)
+                for (int a = 0; a < D; ++a) grads[f * D + a] = g(a);
+            }
           }
         }
       }
-      if (out.condition) out.condition[i] = empty ? std::numeric_limits<double>::infinity() : condition;
+      if (out.condition) out.condition[i] = condition;
       if (use_shepard) write_shepard(acc, nf, empty, values, grads);
       return;
     } else {
@@ -2132,11 +2203,10 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   static void write_shepard(const detail::Accumulator<D>& acc, Index nf, bool empty, double* values, double* grads) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     for (Index f = 0; f < nf; ++f) {
-      if (values) values[f] = empty ? nan : acc.a0[f] / acc.s0;
+      const double mean = empty ? nan : acc.a0[f] / acc.s0;
+      if (values) values[f] = mean;
       if (grads)
-        for (int a = 0; a < D; ++a)
-          grads[f * D + a] =
-              empty ? nan : (acc.s0 * acc.ag[f * D + a] - acc.a0[f] * acc.s1(a)) / (acc.s0 * acc.s0);
+        for (int a = 0; a < D; ++a) grads[f * D + a] = empty ? nan : (acc.ag[f * D + a] - mean * acc.s1(a)) / acc.s0;
     }
   }
 
