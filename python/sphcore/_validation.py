@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+
+#: Accepted smoothing lengths, and the largest ratio between any two used in one call (particles'
+#: ``h`` and ``h_query`` together). Lengths are rescaled by a power of two before the sums, so
+#: within these bounds every kernel value, gradient and moment stays a normal double.
+H_MIN, H_MAX, H_RATIO = 1e-100, 1e100, 1e50
 
 
 def _describe(value: Any) -> str:
@@ -19,17 +25,20 @@ def _describe(value: Any) -> str:
 
 
 def as_float_array(name: str, value: Any) -> FloatArray:
-    """`value` as a C-contiguous native float64 array (copying only when needed)."""
+    """`value` as a new C-contiguous native float64 array.
+
+    Always a copy: the caller's array may be changed (by another thread, or after the call) without
+    changing what was checked and what is computed. Bools are not numbers here.
+    """
     if isinstance(value, (str, bytes)):
         raise TypeError(f"`{name}` must be a number or an array of numbers, got {_describe(value)}")
     try:
-        array = np.asarray(value)
+        array = np.array(value, copy=True)
     except (TypeError, ValueError) as error:
         raise TypeError(f"`{name}` must be a number or an array of numbers, got {_describe(value)}") from error
-    if array.dtype.kind not in "biuf":
-        raise TypeError(f"`{name}` must be real numbers, got {_describe(array)}")
-    # order="C" copies only when needed, converts byte order, and (unlike ascontiguousarray)
-    # keeps 0-d arrays 0-d.
+    if array.dtype.kind not in "iuf":
+        raise TypeError(f"`{name}` must be real numbers (not bools), got {_describe(array)}")
+    # order="C" converts byte order and (unlike ascontiguousarray) keeps 0-d arrays 0-d.
     return np.asarray(array, dtype=np.float64, order="C")
 
 
@@ -127,12 +136,47 @@ def require_vectors(name: str, value: Any, n: int, dim: int) -> FloatArray:
 
 
 def require_smoothing(name: str, value: Any, n: int, count_name: str = "particle") -> FloatArray:
-    """Smoothing lengths: a scalar (returned with shape (1,)) or one per point, finite and > 0."""
+    """Smoothing lengths: a scalar (returned with shape (1,)) or one per point, in [H_MIN, H_MAX]."""
     array = as_float_array(name, value)
     if array.ndim > 1 or (array.ndim == 1 and array.shape[0] != n):
         raise ValueError(f"`{name}` must be a scalar or have shape ({n},) (one per {count_name}), got {array.shape}")
     require_positive(name, array)
+    bad = (array < H_MIN) | (array > H_MAX)
+    if bad.any():
+        raise ValueError(
+            f"`{name}` must lie in [{H_MIN:g}, {H_MAX:g}], got {float(array[bad].flat[0])!r}{_first_bad(bad)}"
+        )
     return array.reshape(-1) if array.ndim == 1 else array.reshape(1)
+
+
+def require_h_ratio(smallest: float, largest: float, what: str) -> None:
+    """All smoothing lengths of one call lie within a factor H_RATIO of each other."""
+    if largest > smallest * H_RATIO:
+        raise ValueError(
+            f"smoothing lengths must lie within a factor {H_RATIO:g} of each other, got {what} from "
+            f"{smallest!r} to {largest!r}"
+        )
+
+
+def require_grid_size(shape: tuple[int, ...], bytes_per_point: int) -> int:
+    """The point count of a grid, when the grid's arrays fit this machine's memory."""
+    points = math.prod(shape)
+    needed = points * bytes_per_point
+    limit = physical_memory()
+    if needed > limit:
+        raise ValueError(
+            f"`shape` {shape} has {points:.3g} points and would need {needed:.3g} bytes, more than this "
+            f"machine's memory ({limit:.3g} bytes)"
+        )
+    return points
+
+
+def physical_memory() -> int:
+    """Bytes of physical memory (2**40 where the system does not say)."""
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (AttributeError, ValueError, OSError):
+        return 2**40
 
 
 def require_choice(name: str, value: Any, choices: tuple[Any, ...]) -> Any:
@@ -149,14 +193,15 @@ def require_flag(name: str, value: Any) -> bool:
 
 
 def require_workers(value: Any, available: int) -> int:
-    """scipy's convention: a positive thread count, or -1 for every core."""
+    """scipy's convention: a positive thread count, or -1 for every core; a count above the
+    cores available uses them all (more threads than cores would only wait for each other)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"`workers` must be an integer (>= 1, or -1 for all cores), got {_describe(value)}")
     if int(value) == -1:
         return max(1, available)
     if int(value) < 1:
         raise ValueError(f"`workers` must be >= 1, or -1 for all cores, got {value}")
-    return int(value)
+    return min(int(value), max(1, available))
 
 
 def require_max_condition(value: Any) -> float:

@@ -30,6 +30,8 @@ Options:
 
 from __future__ import annotations
 
+import math
+import os
 from typing import Any, NamedTuple, Optional, Sequence, Union
 
 import numpy as np
@@ -44,6 +46,8 @@ from ._validation import (
     require_choice,
     require_fields,
     require_flag,
+    require_grid_size,
+    require_h_ratio,
     require_inside_box,
     require_max_condition,
     require_per_particle,
@@ -88,7 +92,22 @@ def _columns(fields: FloatArray) -> FloatArray:
 
 
 def _available_threads() -> int:
-    return int(_core.max_threads())
+    """Processors this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _exponent(largest: float) -> int:
+    """e with largest = m 2**e, 0.5 <= m < 1 (0 for 0): dividing by 2**e is exact and brings
+    `largest` into [0.5, 1)."""
+    return int(np.frexp(largest)[1]) if largest > 0 else 0
+
+
+def _read_only(array: FloatArray) -> FloatArray:
+    array.flags.writeable = False
+    return array
 
 
 class Interpolator:
@@ -114,9 +133,8 @@ class Interpolator:
         workers: int = 1,
     ) -> None:
         self._kernel = make_kernel(kernel)
-        points = require_points("positions", positions)
+        points = require_points("positions", positions)  # a copy: the caller's array stays theirs
         n, dim = points.shape
-        self._positions = points
         self._h = require_smoothing("h", h, n)
         self._h_mode = require_choice("h_mode", h_mode, H_MODES)
         self._box = require_box(box, dim)
@@ -124,7 +142,18 @@ class Interpolator:
         if self._h_mode == "scatter" or self._h.shape[0] == 1:
             require_box_fits(self._box, self._kernel.radius * float(np.max(self._h, initial=0.0)), "radius * max(h)")
         require_inside_box("positions", points, self._box)
-        self._core = _core.NeighbourSum(points, self._h, self._kernel._core, self._box)
+        h_min, h_max = (float(np.min(self._h)), float(np.max(self._h))) if self._h.size else (1.0, 1.0)
+        require_h_ratio(h_min, h_max, "`h`")
+        # Lengths are computed in units of L = 2**shift, a power of two near the smoothing lengths,
+        # and volumes and fields are brought near 1 by powers of two in each call: exact (the same
+        # bits as unscaled where nothing under- or overflows) and free of overflow and underflow for
+        # every accepted input.
+        self._shift = round(0.5 * (math.log2(h_min) + math.log2(h_max)))
+        self._positions = _read_only(points)
+        self._scaled_positions = _read_only(self._scaled("positions", points))
+        self._scaled_h = _read_only(np.ldexp(self._h, -self._shift))
+        self._scaled_box = np.ldexp(self._box, -self._shift)
+        self._core = _core.NeighbourSum(self._scaled_positions, self._scaled_h, self._kernel._core, self._scaled_box)
 
     # -- properties ---------------------------------------------------------------------------
     @property
@@ -148,16 +177,41 @@ class Interpolator:
         return f"sphcore.Interpolator(n={self.n}, dim={self.dim}, kernel={self._kernel!r}, h_mode={self._h_mode!r})"
 
     # -- shared argument handling -------------------------------------------------------------
+    def _scaled(self, name: str, points: FloatArray) -> FloatArray:
+        """Points in units of 2**shift, wrapped into the box on periodic axes (a new array)."""
+        scaled = np.ldexp(points, -self._shift)
+        if not np.all(np.isfinite(scaled)):
+            raise ValueError(
+                f"`{name}` are too large for the smoothing lengths: coordinates up to "
+                f"{float(np.max(np.abs(points))):g} with h from {float(np.min(self._h, initial=np.inf)):g}"
+            )
+        for axis in np.flatnonzero(self._box > 0):
+            length = np.ldexp(self._box[axis], -self._shift)
+            column = scaled[:, axis]
+            outside = (column < 0) | (column >= length)
+            if outside.any():
+                wrapped = np.mod(column[outside], length)
+                wrapped[wrapped >= length] = 0.0  # a tiny negative coordinate rounds up to L
+                column[outside] = wrapped
+        return scaled
+
     def _at(self, at: ArrayLike | None) -> tuple[FloatArray, bool]:
+        """Query points in scaled units; the particles themselves for None."""
         if at is None:
-            return self._positions, True
-        return require_query_points("at", at, self.dim), False
+            return self._scaled_positions, True
+        return self._scaled("at", require_query_points("at", at, self.dim)), False
 
     def _h_query(self, h_query: ArrayLike | None, m: int, at_particles: bool) -> FloatArray:
+        """Query smoothing lengths in scaled units."""
         if h_query is not None:
             if self._h_mode == "scatter":
                 raise ValueError("`h_query` is only used with h_mode='gather' or 'symmetric', got h_mode='scatter'")
             hq = require_smoothing("h_query", h_query, m, "query point")
+            require_h_ratio(
+                float(np.min(np.concatenate([hq, self._h]), initial=np.inf)),
+                float(np.max(np.concatenate([hq, self._h]), initial=0.0)),
+                "`h` and `h_query`",
+            )
         elif self._h.shape[0] == 1:
             hq = self._h
         elif at_particles:
@@ -177,7 +231,7 @@ class Interpolator:
                 support = radius * 0.5 * (float(np.max(hq)) + float(np.max(self._h, initial=0.0)))
                 what = "radius * (max(h_query) + max(h)) / 2"
             require_box_fits(self._box, support, what)
-        return np.ascontiguousarray(hq, dtype=np.float64)
+        return np.ascontiguousarray(np.ldexp(hq, -self._shift), dtype=np.float64)
 
     def _volumes(self, volumes: ArrayLike | None, masses: ArrayLike | None, densities: ArrayLike | None) -> FloatArray:
         n = self.n
@@ -192,17 +246,36 @@ class Interpolator:
             )
         m = require_positive("masses", require_per_particle("masses", masses, n))
         rho = require_positive("densities", require_per_particle("densities", densities, n))
-        return np.ascontiguousarray(m / rho)
+        with np.errstate(over="ignore", under="ignore"):
+            volume = m / rho
+        bad = ~(np.isfinite(volume) & (volume > 0))
+        if bad.any():
+            index = int(np.argmax(bad))
+            raise ValueError(
+                f"`masses` / `densities` must be finite and > 0, got {m[index]!r} / {rho[index]!r} at index {index}"
+            )
+        return np.ascontiguousarray(volume)
 
     def _workers_of(self, workers: int | None) -> int:
         return self._workers if workers is None else require_workers(workers, _available_threads())
+
+    @staticmethod
+    def _normalised(fields: FloatArray, volumes: FloatArray) -> tuple[FloatArray, FloatArray, NDArray[np.int64], int]:
+        """Fields (per column) and volumes divided by powers of two that bring them near 1, with
+        those powers' exponents."""
+        field_exponents = np.array(
+            [_exponent(float(np.max(np.abs(column), initial=0.0))) for column in fields.T], dtype=np.int64
+        )
+        volume_exponent = _exponent(float(np.max(volumes, initial=0.0)))
+        scaled_fields = np.ascontiguousarray(np.ldexp(fields, -field_exponents[None, :]))
+        return scaled_fields, np.ldexp(volumes, -volume_exponent), field_exponents, volume_exponent
 
     def _run(
         self,
         fields: FloatArray,
         volumes: FloatArray,
-        at: ArrayLike | None,
-        h_query: ArrayLike | None,
+        points: FloatArray,
+        hq: FloatArray,
         *,
         correction: Any,
         normalize: Any,
@@ -212,8 +285,8 @@ class Interpolator:
         max_condition: Any,
         workers: int | None,
     ) -> tuple[Any, Any, Diagnostics | None]:
-        points, at_particles = self._at(at)
-        hq = self._h_query(h_query, points.shape[0], at_particles)
+        """The sums at `points` and with `hq` (scaled units) for fields (N, F) and volumes (N,)
+        (physical units), in physical units."""
         normalize = require_flag("normalize", normalize)
         diagnostics = require_flag("diagnostics", diagnostics)
         if normalize and correction is not None:
@@ -223,9 +296,10 @@ class Interpolator:
             )
         threads = self._workers_of(workers)
         bound = require_max_condition(max_condition)
+        scaled_fields, scaled_volumes, field_exponents, volume_exponent = self._normalised(fields, volumes)
         vals, grads, count, ksum, cond = self._core.evaluate(
-            fields,
-            volumes,
+            scaled_fields,
+            scaled_volumes,
             points,
             hq,
             str(self._h_mode),
@@ -237,10 +311,32 @@ class Interpolator:
             bound,
             threads,
         )
+        # Back to physical units: the fields and volumes were divided by 2**exponent, kernel values
+        # in scaled units are 2**(shift D) times the physical ones, their gradients 2**shift more.
+        # Shepard and corrected results are ratios, free of the volumes' and the kernel's scales.
+        ratio = normalize or correction is not None
+        sums = 0 if ratio else volume_exponent - self._shift * self.dim
+        if vals is not None:
+            vals = np.ldexp(vals, field_exponents[None, :] + sums)
+        if grads is not None:
+            grads = np.ldexp(grads, field_exponents[None, :, None] + (sums - self._shift))
         if not diagnostics:
             return vals, grads, None
         assert count is not None and ksum is not None and cond is not None
+        ksum = np.ldexp(ksum, volume_exponent - self._shift * self.dim)
         return vals, grads, Diagnostics(count, ksum, cond)
+
+    def _evaluate(
+        self,
+        fields: FloatArray,
+        volumes: FloatArray,
+        at: ArrayLike | None,
+        h_query: ArrayLike | None,
+        **options: Any,
+    ) -> tuple[Any, Any, Diagnostics | None]:
+        points, at_particles = self._at(at)
+        hq = self._h_query(h_query, points.shape[0], at_particles)
+        return self._run(fields, volumes, points, hq, **options)
 
     # -- public methods -----------------------------------------------------------------------
     def interpolate(
@@ -266,7 +362,7 @@ class Interpolator:
         fields = require_fields("values", values, self.n)
         require_choice("correction", correction, (None, "linear"))
         volume = self._volumes(volumes, masses, densities)
-        vals, _, diag = self._run(
+        vals, _, diag = self._evaluate(
             _columns(fields),
             volume,
             at,
@@ -304,7 +400,7 @@ class Interpolator:
         fields = require_fields("values", values, self.n)
         require_choice("correction", correction, (None, "bonet_lok", "linear"))
         volume = self._volumes(volumes, masses, densities)
-        _, grads, diag = self._run(
+        _, grads, diag = self._evaluate(
             _columns(fields),
             volume,
             at,
@@ -332,7 +428,7 @@ class Interpolator:
         """Summation density ``sum_j m_j W(y - x_j, h)`` at ``at`` (default: at the particles,
         each included in its own sum). ``masses`` is a scalar or has shape (N,)."""
         m = require_positive("masses", require_per_particle("masses", masses, self.n))
-        vals, _, diag = self._run(
+        vals, _, diag = self._evaluate(
             np.ones((self.n, 1)),
             np.ascontiguousarray(m),
             at,
@@ -401,7 +497,11 @@ class Interpolator:
         # With one h for every particle the gather loop is the faster one (it shares each line of
         # cells' candidates among the grid points on it); with h per particle scattering wins.
         constant_h = self._h.shape[0] == 1
+        fields = require_fields("values", values, self.n)
+        nf = 1 if fields.ndim == 1 else int(fields.shape[1])
         if method == "gather" or not scatter_ok or (method == "auto" and constant_h):
+            # The grid's points (several copies while they are made) and the result.
+            require_grid_size(counts, 8 * (3 * self.dim + 2 * nf + 3))
             out = self.interpolate(
                 values, grid_points(box, counts), volumes=volumes, masses=masses, densities=densities,
                 normalize=normalize, workers=workers, **options,
@@ -412,19 +512,26 @@ class Interpolator:
         unknown = set(options) - {"correction", "h_query", "diagnostics", "max_condition"}
         if unknown:
             raise TypeError(f"to_grid() got unexpected keyword arguments {sorted(unknown)}")
-        fields = require_fields("values", values, self.n)
+        require_grid_size(counts, 8 * (nf + 2))
         volume = self._volumes(volumes, masses, densities)
+        scaled_fields, scaled_volumes, field_exponents, volume_exponent = self._normalised(_columns(fields), volume)
         spacing = (box[:, 1] - box[:, 0]) / np.array(counts, dtype=float)
+        lo = np.ldexp(box[:, 0], -self._shift)
+        scaled_spacing = np.ldexp(spacing, -self._shift)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(scaled_spacing)) and np.all(scaled_spacing > 0)):
+            raise ValueError(f"`bounds` {box.tolist()} are out of range for the smoothing lengths h")
         grid = self._core.scatter_to_grid(
-            _columns(fields),
-            volume,
-            np.ascontiguousarray(box[:, 0]),
-            np.ascontiguousarray(spacing),
+            scaled_fields,
+            scaled_volumes,
+            np.ascontiguousarray(lo),
+            np.ascontiguousarray(scaled_spacing),
             np.array(counts, dtype=np.int64),
             normalize,
             self._workers_of(workers),
         )
-        return grid.reshape(counts) if fields.ndim == 1 else grid.reshape(counts + (fields.shape[1],))
+        sums = 0 if normalize else volume_exponent - self._shift * self.dim
+        grid = np.ldexp(grid, field_exponents[None, :] + sums)
+        return grid.reshape(counts) if fields.ndim == 1 else grid.reshape(counts + (nf,))
 
 
 # -- functions ----------------------------------------------------------------------------------
@@ -551,7 +658,9 @@ def _grid_spec(bounds: Any, shape: Any, dim: int | None = None) -> tuple[FloatAr
         want = f"{dim} entries like `positions`" if dim is not None else "1, 2 or 3 entries"
         raise ValueError(f"`shape` must have {want}, got {counts!r}")
     for axis, count in enumerate(counts):
-        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)):
+            raise TypeError(f"`shape` entries must be integers >= 1, got {count!r} for axis {axis}")
+        if count < 1:
             raise ValueError(f"`shape` entries must be integers >= 1, got {count!r} for axis {axis}")
     box = as_float_array("bounds", bounds)
     if box.shape != (len(counts), 2):
@@ -568,6 +677,7 @@ def grid_points(bounds: ArrayLike, shape: Sequence[int]) -> FloatArray:
     centre ``lo + (i + 1/2) * ((hi - lo) / shape[a])``; returns (prod(shape), D), the last axis
     fastest (C order, matching ``result.reshape(shape)``)."""
     box, counts = _grid_spec(bounds, shape)
+    require_grid_size(counts, 8 * 3 * len(counts))  # the coordinates, while they are made and stacked
     axes = [lo + (np.arange(count) + 0.5) * ((hi - lo) / count) for (lo, hi), count in zip(box, counts)]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.ascontiguousarray(np.stack([m.reshape(-1) for m in mesh], axis=1))
