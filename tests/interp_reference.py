@@ -113,10 +113,12 @@ def summation(
         if empty[i] or inside.sum() < dim + 1:
             continue
         V, Vw, di = volumes[inside], vw[i][inside], d[i][inside]
-        # Centred moments: separations from one neighbour, then from the kernel-weighted centroid.
-        offset = Vw @ (di - di[0]) / s0[i]
-        centroid = di[0] + offset
-        e = (di - di[0]) - offset
+        # Centred moments: separations from the heaviest neighbour, then from the kernel-weighted
+        # centroid.
+        anchor = di[int(np.argmax(Vw))]
+        offset = Vw @ (di - anchor) / s0[i]
+        centroid = anchor + offset
+        e = (di - anchor) - offset
         if correction == "linear":
             C = np.einsum("j,ja,jb->ab", Vw, e, e) / s0[i]
             spread = np.trace(C)

@@ -9,8 +9,9 @@
 // * Shepard: value a0 / s0; gradient of the Shepard interpolant (ag - (a0 / s0) s1) / s0.
 // * The corrections are formed from centred moments, in a second pass over the pairs (the
 //   records below): c = sum V_j W_j d_j / s0 is the neighbours' kernel-weighted centroid (relative
-//   to y) and e_j = d_j - c. The separations are first taken from one neighbour (the anchor), so
-//   neighbours at one point give e_j = 0 exactly and nothing cancels.
+//   to y) and e_j = d_j - c. The separations are first taken from the heaviest neighbour (the
+//   anchor), so neighbours at one point give e_j = 0 exactly, and the centred separations of the
+//   pairs that weigh most do not cancel.
 // * Bonet & Lok (1999), mixed correction: the gradient of the Shepard-normalised kernel
 //   W~_j = W_j / s0, corrected by G = sum V_j grad W~_j e_j^T (= sum V_j grad W~_j d_j^T, since
 //   sum V_j grad W~_j = 0): the result G^-1 (ag - (a0 / s0) s1) / s0 is the exact gradient of every
@@ -160,7 +161,13 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
   CentredMoments<D> out;
   const std::int64_t n = pairs.size(), nf = pairs.fields();
   if (n == 0 || !(s0 > 0)) return out;
-  const Eigen::Map<const Vector<double, D>> anchor(pairs[0]);
+  // The anchor: the heaviest pair (largest V_j W_j, the first of equals). The centroid's offset
+  // from it is then a sum of lighter pairs' separations, and the centred separation of the pair
+  // that weighs most is accurate to its last bit.
+  std::int64_t heaviest = 0;
+  for (std::int64_t k = 1; k < n; ++k)
+    if (pairs[k][2 * D + 1] * pairs[k][D] > pairs[heaviest][2 * D + 1] * pairs[heaviest][D]) heaviest = k;
+  const Eigen::Map<const Vector<double, D>> anchor(pairs[heaviest]);
   Vector<double, D> offset = Vector<double, D>::Zero();  // sum V W (d - anchor)
   for (std::int64_t k = 0; k < n; ++k) {
     const double* r = pairs[k];
