@@ -117,7 +117,7 @@ def test_density_masses():
         (dict(normalize=True, correction="linear"), r"`normalize=True` cannot be combined with correction='linear'"),
         (dict(max_condition=0.5), r"`max_condition` must be >= 1, got 0.5"),
         (dict(max_condition=float("nan")), r"`max_condition` must be >= 1, got nan"),
-        (dict(kernel="m7"), r"unknown kernel 'm7'"),
+        (dict(kernel="m7"), r"`kernel` 'm7' is unknown"),
     ],
 )
 def test_option_values(changes, match):

@@ -100,7 +100,7 @@ def test_bad_dx_shape(m4, shape, echo):
 
 @pytest.mark.parametrize("name", ["foo", "M4", "Lorentzian", ""])
 def test_unknown_kernel(compiled, name):
-    with pytest.raises(ValueError, match=rf"(?s)unknown kernel '{name}'.*known.*m4"):
+    with pytest.raises(ValueError, match=rf"(?s)`kernel` '{name}' is unknown.*known.*m4"):
         compiled.kernel(name)
 
 

@@ -146,7 +146,7 @@ def test_deterministic(tmp_path: Path) -> None:
 def test_options_are_validated() -> None:
     with pytest.raises(ValueError, match="`dims` must be among 1, 2, 3, got 4"):
         StudyOptions(dims=(4,))
-    with pytest.raises(ValueError, match="unknown kernel 'nope'"):
+    with pytest.raises(ValueError, match="`kernel` 'nope' is unknown"):
         StudyOptions(kernels=("nope",))
 
 

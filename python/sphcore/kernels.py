@@ -74,12 +74,12 @@ def kernel_catalogue() -> list[KernelSpec]:
 
 def _resolve(name: Any) -> KernelSpec:
     if not isinstance(name, str):
-        raise TypeError(f"kernel name must be a str, got {type(name).__name__} {name!r}")
+        raise TypeError(f"`kernel` must be a kernel name (str) or a Kernel, got {type(name).__name__} {name!r}")
     try:
         return _BY_ALIAS[name]
     except KeyError:
         known = ", ".join(sorted(_BY_ALIAS))
-        raise ValueError(f"unknown kernel {name!r}; known: {known}") from None
+        raise ValueError(f"`kernel` {name!r} is unknown; known: {known}") from None
 
 
 def _check_params(spec: KernelSpec, params: dict[str, Any]) -> dict[str, float]:
