@@ -119,7 +119,7 @@ def test_interpolator_keeps_its_own_copy_of_the_positions():
 def test_interpolator_keeps_its_own_copy_of_the_smoothing_lengths():
     x = RNG.random((300, 3))
     h = np.full(300, 0.1)
-    interp = sphcore.Interpolator(x, h)
+    interp = sphcore.Interpolator(x, h, h_mode="symmetric")  # at the particles, their h is the query's
     before = interp.density(np.ones(300))
     h[:] = 0.0
     after = interp.density(np.ones(300))
