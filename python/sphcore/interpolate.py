@@ -13,19 +13,26 @@ Options:
 * ``correction="linear"``: first-order reproducing-kernel (MLS) interpolation; value and gradient
   reproduce every linear field exactly on any particle arrangement. ``correction="bonet_lok"``
   (gradients): the Bonet & Lok (1999) mixed correction, the gradient of the Shepard kernel times the
-  inverse gradient-correction matrix; exact gradients of linear fields at any point. Where the
-  correction matrix is singular or its condition number exceeds ``max_condition``, the Shepard
-  value and gradient are returned instead (the condition number is in the diagnostics).
+  inverse gradient-correction matrix; exact gradients of linear fields at any point. Both are
+  formed from moments centred on the neighbours' kernel-weighted centroid. Where the correction
+  matrix is singular (fewer than D + 1 particles in the support, or rank-deficient to rounding;
+  condition ``inf``) or its condition number exceeds ``max_condition``, the Shepard value and
+  gradient are returned instead (the condition number is in the diagnostics).
+* ranges: ``h`` and ``h_query`` in [1e-100, 1e100], within a factor 1e50 of each other. Lengths
+  are computed in units of a power of two near them, and volumes and fields are divided by powers
+  of two near their largest values (exact), so nothing under- or overflows and no result depends
+  on the units or on the scale of the volumes. Every input is copied before the work starts.
 * smoothing lengths: one ``h`` for all, or one per particle with ``h_mode`` ``"scatter"`` (each
   particle's own ``h_j``, the default, as SPLASH and sarracen render), ``"gather"`` (the query
   point's ``h_query``) or ``"symmetric"`` (``(h_query + h_j) / 2``).
 * ``box``: periodic boxes, one length per axis (``None`` for an open axis), minimum image.
   Particles must lie in ``[0, L)`` on periodic axes; a length shorter than twice the support
-  radius is an error. Query points may lie anywhere.
+  radius is an error. Query points may lie anywhere (they are wrapped into the box first).
 * ``diagnostics=True`` also returns a :class:`Diagnostics` (neighbour count, kernel sum and the
   correction matrix's condition number, NaN without a correction).
-* ``workers``: threads, as in scipy (``1`` default, ``-1`` every core). Results are bit-identical
-  for any number of workers. Long calls can be interrupted with Ctrl-C.
+* ``workers``: threads, as in scipy (``1`` default, ``-1`` every core; more than the cores available
+  uses them all). Results are bit-identical for any number of workers. Long calls can be
+  interrupted with Ctrl-C, and stop within a fraction of a second.
 """
 
 from __future__ import annotations
