@@ -395,12 +395,20 @@ class _Lorentzian(_KernelDefinition):
 
     def _moment(self, dim: int) -> float:
         # integral_0^2 f q^(D-1) dq = 2^D integral_0^1 eps d^(D-1) / (pi (eps^2 + d^2)) dd
+        # For small eps, ln(1 + 1/eps^2) = ln(1 + eps^2) - 2 ln(eps) keeps 1/eps^2 from overflowing.
+        # For large eps, 1 - eps atan(1/eps) cancels (every digit by eps ~ 1e8); its series in
+        # u = 1/eps^2 is sum_k (-u)^k / (2k + 3) * u, summed here from eps = 2 (u <= 1/4) on.
         e = self.eps
         if dim == 1:
             return 2.0 * math.atan(1.0 / e) / math.pi
         if dim == 2:
-            return 4.0 * e * math.log1p(1.0 / e**2) / (2.0 * math.pi)
-        return 8.0 * (e / math.pi) * (1.0 - e * math.atan(1.0 / e))
+            log_term = math.log1p(e * e) - 2.0 * math.log(e) if e < 1.0 else math.log1p(1.0 / (e * e))
+            return 4.0 * e * log_term / (2.0 * math.pi)
+        if e < 2.0:
+            return 8.0 * (e / math.pi) * (1.0 - e * math.atan(1.0 / e))
+        u = 1.0 / (e * e)
+        series = math.fsum((-u) ** k / (2 * k + 3) for k in range(28))
+        return 8.0 * series / (math.pi * e)
 
 
 class _LorentzianSmooth(_KernelDefinition):

@@ -314,10 +314,31 @@ class Exponential : public KernelBase<Exponential<Scalar>, Scalar> {
 };
 
 
+namespace detail {
+/// eps ln(1 + 1/eps^2), without overflowing 1/eps^2 for small eps: there it is
+/// eps (ln(1 + eps^2) - 2 ln eps), a sum of two positive terms.
+inline double lorentzian_moment_2d(double eps) {
+  if (eps < 1.0) return eps * (std::log1p(eps * eps) - 2.0 * std::log(eps));
+  return eps * std::log1p(1.0 / (eps * eps));
+}
+
+/// eps (1 - eps atan(1/eps)). The difference cancels for large eps (all digits by eps ~ 1e8), so
+/// from eps = 2 on it is summed as its series in u = 1/eps^2 <= 1/4:
+/// (1/eps) sum_k (-u)^k / (2k + 3), 28 terms (u^28 / 59 < 1e-18), by Horner from the smallest.
+inline double lorentzian_moment_3d(double eps) {
+  if (eps < 2.0) return eps * (1.0 - eps * std::atan(1.0 / eps));
+  const double u = 1.0 / (eps * eps);
+  double sum = 0.0;
+  for (int k = 27; k >= 0; --k) sum = 1.0 / (2 * k + 3) - u * sum;
+  return sum / eps;
+}
+}  // namespace detail
+
 /// W_eps of Yuan, Fu & Yu: the derivative of the smeared Heaviside H_eps(d) = atan(d/eps)/pi + 1/2,
 /// f = eps / (pi (eps^2 + d^2)), d = q/2, truncated at d = 1 (R = 2). It does not vanish at the
 /// edge: f(R)/f(0) = eps^2 / (1 + eps^2), so W is discontinuous there. Normalised in closed form:
-/// int_0^1 f d^(D-1) dd = atan(1/eps)/pi, eps ln(1 + 1/eps^2)/(2 pi), (eps/pi)(1 - eps atan(1/eps)).
+/// int_0^1 f d^(D-1) dd = atan(1/eps)/pi, eps ln(1 + 1/eps^2)/(2 pi), (eps/pi)(1 - eps atan(1/eps)),
+/// the last two in forms that neither overflow nor cancel (detail::lorentzian_moment_2d, _3d).
 template <class Scalar = double>
 class Lorentzian : public KernelBase<Lorentzian<Scalar>, Scalar> {
  public:
@@ -348,11 +369,10 @@ class Lorentzian : public KernelBase<Lorentzian<Scalar>, Scalar> {
     return -e * (e * e - 3 * d * d) / (2 * Scalar(pi) * g * g * g);
   }
   double radial_integral(int dim) const {
-    const double e = eps_;
     const double scale = std::pow(2.0, dim);  // dq q^(D-1) = 2^D dd d^(D-1)
-    if (dim == 1) return scale * std::atan(1.0 / e) / pi;
-    if (dim == 2) return scale * e * std::log1p(1.0 / (e * e)) / (2.0 * pi);
-    return scale * (e / pi) * (1.0 - e * std::atan(1.0 / e));
+    if (dim == 1) return scale * std::atan(1.0 / eps_) / pi;
+    if (dim == 2) return scale * detail::lorentzian_moment_2d(eps_) / (2.0 * pi);
+    return scale * detail::lorentzian_moment_3d(eps_) / pi;
   }
 
  private:
