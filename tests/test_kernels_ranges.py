@@ -17,6 +17,7 @@ from conftest import DIMS, reference
 from scipy import integrate
 
 import sphcore
+from sphcore.kernels import H_MAX, H_MIN
 
 IMPLEMENTATIONS = ("compiled", "reference")
 
@@ -52,3 +53,112 @@ def test_lorentzian_tends_to_the_uniform_ball_at_large_eps(impl):
     assert k.W(0.0, 1.0, 1) == pytest.approx(0.25, rel=1e-14)
     for dim in DIMS:
         assert k.W(0.0, 2.0, dim) == pytest.approx(k.W(3.9, 2.0, dim), rel=1e-14)
+
+
+# -- extreme smoothing lengths --------------------------------------------------------------------
+
+RADIAL = ("W", "dWdr", "d2Wdr2", "dWdh", "laplacianW")
+ORDER = {"W": 0, "dWdr": 1, "d2Wdr2": 2, "dWdh": 1, "laplacianW": 2}  # the power of 1/h beyond 1/h^D
+
+
+def _beyond_support(radius, h):
+    # just beyond, well beyond, and so far beyond that r / h overflows to inf
+    return np.array([radius * h * (1.0 + 1e-12), 3.0 * radius * h, 1e300, 1.7e308])
+
+
+@pytest.mark.parametrize("impl", IMPLEMENTATIONS)
+@pytest.mark.parametrize("name", sphcore.kernel_names())
+@pytest.mark.parametrize("h", [H_MIN, 1e-30, H_MAX])
+def test_tiny_h_beyond_support_is_zero(impl, name, h):
+    k = _make(impl, name)
+    r = _beyond_support(k.radius, h)
+    for dim in DIMS:
+        for method in RADIAL:
+            values = getattr(k, method)(r, h, dim)
+            assert np.array_equal(values, np.zeros_like(r)), (method, dim, values)
+        dx = np.zeros((r.size, dim))
+        dx[:, 0] = r
+        assert np.array_equal(k.gradW(dx, h), np.zeros_like(dx))
+
+
+@pytest.mark.parametrize("name", sphcore.kernel_names())
+@pytest.mark.parametrize("h", [1e-300, 5e-324, 1e300])
+def test_core_beyond_support_is_zero_for_any_h(name, h):
+    # The compiled core does not range-check h (C++ callers pass it straight in): beyond the support
+    # it must still give exactly 0, also where 1/h^(D+2) overflows and where r/h does.
+    k = sphcore._core.Kernel(name)
+    r = np.array([3.0 * k.radius * h, 1.0, 1e300])
+    r = r[r > k.radius * h]
+    hh = np.full_like(r, h)
+    for dim in DIMS:
+        for method in RADIAL:
+            assert np.array_equal(getattr(k, method)(r, hh, dim), np.zeros_like(r)), (method, dim)
+
+
+def _expected_log10(value_at_h1, order, dim, h):
+    """log10 |value at h| from the value at h = 1: W^(k)(q h, h) = W^(k)(q, 1) / h^(D+k)."""
+    with np.errstate(divide="ignore"):
+        return np.log10(np.abs(value_at_h1)) - (dim + order) * math.log10(h)
+
+
+@pytest.mark.parametrize("impl", IMPLEMENTATIONS)
+@pytest.mark.parametrize("name", sphcore.kernel_names())
+@pytest.mark.parametrize("h", [H_MIN, H_MAX])
+def test_extreme_h_inside_support_overflows_only_to_inf(impl, name, h):
+    """At the ends of the accepted h range every value inside the support is the h = 1 value scaled
+    by h^-(D+k) to 1e-12 (relative), or +-inf where that exceeds the largest double, or an
+    underflowed (possibly zero) number of the right sign; never NaN."""
+    k = _make(impl, name)
+    r = np.union1d(np.linspace(0.0, k.radius, 401), reference.knots(name)) * h
+    q = r / h  # exactly the q both evaluations see (near a steep edge 1 ulp in q is not 1 ulp in f)
+    largest = math.log10(np.finfo(float).max)
+    smallest = math.log10(np.finfo(float).tiny)
+    for dim in DIMS:
+        for method in RADIAL:
+            at_one = getattr(k, method)(q, 1.0, dim)
+            actual = getattr(k, method)(r, h, dim)
+            assert not np.any(np.isnan(actual)), (method, dim)
+            logs = _expected_log10(at_one, ORDER[method], dim, h)
+            zero = at_one == 0
+            assert np.all(actual[zero] == 0), (method, dim)
+            infinite = np.isinf(at_one) | (~zero & (logs > largest + 1e-9))
+            assert np.all(actual[infinite] == np.copysign(np.inf, at_one[infinite])), (method, dim)
+            normal = ~zero & ~infinite & (logs < largest - 1e-9) & (logs > smallest)
+            ratio = np.log10(actual[normal] / at_one[normal]) + (dim + ORDER[method]) * math.log10(h)
+            assert np.all(np.abs(ratio) < 1e-12 / math.log(10.0)), (method, dim, np.max(np.abs(ratio)))
+            tiny = ~zero & ~infinite & (logs <= smallest)
+            assert np.all(np.isfinite(actual[tiny]) & (actual[tiny] * at_one[tiny] >= 0)), (method, dim)
+        dx = np.zeros((q.size, dim))
+        dx[:, -1] = r
+        gradient = k.gradW(dx, h)
+        assert not np.any(np.isnan(gradient)), dim
+        assert np.all(gradient[:, :-1] == 0), dim
+
+
+@pytest.mark.parametrize("impl", IMPLEMENTATIONS)
+def test_small_separation_gradient_does_not_underflow(impl):
+    # |dx|^2 underflows for |dx| ~ 1e-170 although q = |dx| / h is an ordinary number at h = 1e-100
+    k = _make(impl, "gaussian")
+    dx = np.array([[3e-170], [1e-101]])
+    assert np.all(k.gradW(dx, H_MIN)[:, 0] == k.dWdr(dx[:, 0], H_MIN, 1))
+    assert k.gradW(dx, H_MIN)[0, 0] != 0
+
+
+@pytest.mark.parametrize("impl", IMPLEMENTATIONS)
+@pytest.mark.parametrize("method", [*RADIAL, "gradW"])
+@pytest.mark.parametrize("h", [1e-300, 0.99e-100, 1.01e100, 1e300])
+def test_h_outside_accepted_range_is_rejected(impl, method, h):
+    k = _make(impl, "m4")
+    pattern = r"`h` must be in \[1e-100, 1e\+?100\], got " + f"{h!r}".replace("+", r"\+")
+    with pytest.raises(ValueError, match=pattern):
+        if method == "gradW":
+            k.gradW(np.array([[0.5 * h, 0.0]]), np.array([1.0, h])[1:])
+        else:
+            getattr(k, method)(np.array([0.0, 0.5 * h]), np.array([1.0, h]), 3)
+
+
+def test_h_range_ends_are_accepted():
+    k = sphcore.kernel("m4")
+    assert (sphcore.kernels.H_MIN, sphcore.kernels.H_MAX) == (1e-100, 1e100)
+    assert k.W(0.0, H_MIN, 3) == pytest.approx(k.W(0.0, 1.0, 3) * 1e300, rel=1e-14)
+    assert k.W(0.0, H_MAX, 3) == pytest.approx(k.W(0.0, 1.0, 3) * 1e-300, rel=1e-14)

@@ -4,6 +4,12 @@ Every kernel is exactly normalised in 1, 2 and 3 dimensions (``sigma(dim)`` is d
 form or by quadrature, never typed in) and offers its shape ``f`` with the analytic derivatives
 ``df``, ``d2f`` and the dimensional ``W``, ``dWdr``, ``d2Wdr2``, ``dWdh``, ``laplacianW`` and
 ``gradW``, vectorised over NumPy arrays.
+
+The dimensional functions accept smoothing lengths ``h`` in [``H_MIN``, ``H_MAX``] = [1e-100, 1e100]
+(a ``ValueError`` names ``h`` otherwise): there ``W ~ sigma_D f / h^D`` of every kernel at its
+default parameters is an ordinary double (|W| <= 1e300 sigma_D f in 3D). They are exactly 0 beyond
+the support. A derivative, which scales as ``h^-(D+k)``, can exceed the largest double near
+``h = H_MIN`` (and so can W for a very peaked kernel); it is then returned as +-inf, never NaN.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from numpy.typing import ArrayLike
 from . import _core
 from ._validation import (
     FloatArray,
+    _first_bad,
     as_float_array,
     broadcast,
     require_dim,
@@ -26,9 +33,23 @@ from ._validation import (
     require_positive,
 )
 
-__all__ = ["Kernel", "KernelSpec", "kernel", "kernel_names", "kernel_catalogue"]
+__all__ = ["H_MAX", "H_MIN", "Kernel", "KernelSpec", "kernel", "kernel_names", "kernel_catalogue"]
 
 ArrayOrFloat = Union[FloatArray, float]
+
+#: The accepted range of the smoothing length h of the dimensional kernel functions (see the
+#: module docstring): W of every kernel at its default parameters stays an ordinary double.
+H_MIN = 1e-100
+H_MAX = 1e100
+
+
+def _require_h(value: ArrayLike) -> FloatArray:
+    hh = require_positive("h", as_float_array("h", value))
+    bad = ~((hh >= H_MIN) & (hh <= H_MAX))
+    if bad.any():
+        got = float(hh[bad].flat[0])
+        raise ValueError(f"`h` must be in [{H_MIN:g}, {H_MAX:g}], got {got!r}{_first_bad(bad)}")
+    return hh
 
 
 class ParamSpec(NamedTuple):
@@ -199,7 +220,7 @@ class Kernel:
     ) -> ArrayOrFloat:
         dim = require_dim(dim)
         rr = require_nonnegative("r", as_float_array("r", r))
-        hh = require_positive("h", as_float_array("h", h))
+        hh = _require_h(h)
         rb, hb = broadcast(("r", "h"), rr, hh)
         return _scalar_or_array(method(rb, hb, dim), rb)
 
@@ -226,7 +247,7 @@ class Kernel:
     def gradW(self, dx: ArrayLike, h: ArrayLike) -> FloatArray:
         """Gradient of W with respect to ``dx`` (shape (N, D), D = 1..3): dW/dr dx/|dx|, 0 at dx = 0."""
         points = require_points("dx", dx)
-        hh = require_positive("h", as_float_array("h", h))
+        hh = _require_h(h)
         if hh.ndim > 1 or (hh.ndim == 1 and hh.shape[0] != points.shape[0]):
             raise ValueError(f"`h` must be a scalar or have shape ({points.shape[0]},), got {hh.shape}")
         hb = np.asarray(np.broadcast_to(hh, (points.shape[0],)), order="C")

@@ -596,22 +596,47 @@ def sigma(name: str, dim: int, **params: Param) -> float:
     return _sigma(canonical_name(name), tuple(sorted(params.items())), _check_dim(dim))
 
 
+#: The accepted smoothing lengths, as in ``sphcore.kernels``.
+H_MIN, H_MAX = 1e-100, 1e100
+
+
 def _r_and_h(r: ArrayLike, h: ArrayLike) -> tuple[Array, Array]:
     r_values = np.asarray(r, dtype=float)
     h_values = np.asarray(h, dtype=float)
     if np.any(~np.isfinite(h_values)) or np.any(h_values <= 0):
         raise ValueError("`h` must be finite and > 0")
+    bad = (h_values < H_MIN) | (h_values > H_MAX)
+    if np.any(bad):
+        raise ValueError(f"`h` must be in [{H_MIN:g}, {H_MAX:g}], got {float(h_values[bad].flat[0])!r}")
     if np.any(~np.isfinite(r_values)) or np.any(r_values < 0):
         raise ValueError("`r` must be finite and >= 0")
     r_values, h_values = np.broadcast_arrays(r_values, h_values)
     return r_values, h_values
 
 
-def _radial(name: str, r: ArrayLike, h: ArrayLike, dim: int, params: dict[str, Param], order: int) -> Any:
+def _scaled_q(r: ArrayLike, h: ArrayLike) -> tuple[Array, Array, Array]:
+    """h, q = r / h, and the mask of finite q: far beyond the support r / h may overflow to inf,
+    where every value is 0 (callers set q = 0 there so that q f'(q) cannot become inf * 0)."""
     r_values, h_values = _r_and_h(r, h)
-    q = r_values / h_values
-    factor = sigma(name, dim, **params) / h_values ** (dim + order)
-    return factor * _shape_function(name, q, order, dim, params)
+    with np.errstate(over="ignore"):
+        q = r_values / h_values
+    return h_values, q, np.isfinite(q)
+
+
+def _over_h_power(value: Array, h: Array, power: int, finite: Array) -> Array:
+    """value / h**power, dividing by h one factor at a time (h**power itself may over- or underflow
+    although the result does not), and exactly 0 where q is not finite."""
+    result = np.where(finite, value, 0.0)
+    with np.errstate(over="ignore", under="ignore"):
+        for _ in range(power):
+            result = result / h
+    return result
+
+
+def _radial(name: str, r: ArrayLike, h: ArrayLike, dim: int, params: dict[str, Param], order: int) -> Any:
+    h_values, q, finite = _scaled_q(r, h)
+    shape = _shape_function(name, np.where(finite, q, 0.0), order, dim, params)
+    return _over_h_power(sigma(name, dim, **params) * shape, h_values, dim + order, finite)
 
 
 def W(name: str, r: ArrayLike, h: ArrayLike, dim: int, **params: Param) -> Any:
@@ -631,11 +656,11 @@ def d2Wdr2(name: str, r: ArrayLike, h: ArrayLike, dim: int, **params: Param) -> 
 
 def dWdh(name: str, r: ArrayLike, h: ArrayLike, dim: int, **params: Param) -> Any:
     """dW/dh = -sigma_D / h^(D+1) (D f(q) + q f'(q))."""
-    r_values, h_values = _r_and_h(r, h)
-    q = r_values / h_values
+    h_values, q, finite = _scaled_q(r, h)
+    q = np.where(finite, q, 0.0)
     shape = f(name, q, dim, **params)
     slope = df(name, q, dim, **params)
-    return -sigma(name, dim, **params) / h_values ** (dim + 1) * (dim * shape + q * slope)
+    return _over_h_power(-sigma(name, dim, **params) * (dim * shape + q * slope), h_values, dim + 1, finite)
 
 
 def laplacianW(name: str, r: ArrayLike, h: ArrayLike, dim: int, **params: Param) -> Any:
@@ -644,8 +669,8 @@ def laplacianW(name: str, r: ArrayLike, h: ArrayLike, dim: int, **params: Param)
     At q = 0 the limit is D f''(0) when f'(0) = 0. With a cusp (f'(0) != 0) the value there is
     sign(f'(0)) * inf for D > 1 and f''(0) for D = 1.
     """
-    r_values, h_values = _r_and_h(r, h)
-    q = r_values / h_values
+    h_values, q, finite = _scaled_q(r, h)
+    q = np.where(finite, q, 0.0)
     slope = df(name, q, dim, **params)
     curvature = d2f(name, q, dim, **params)
     at_origin = q == 0
@@ -656,21 +681,29 @@ def laplacianW(name: str, r: ArrayLike, h: ArrayLike, dim: int, **params: Param)
     else:
         origin_value = dim * curvature
     value = np.where(at_origin, origin_value, value)
-    return sigma(name, dim, **params) / h_values ** (dim + 2) * value
+    return _over_h_power(sigma(name, dim, **params) * value, h_values, dim + 2, finite)
 
 
 def gradW(name: str, dx: ArrayLike, h: ArrayLike, **params: Param) -> Array:
     """Gradient of W at separations ``dx`` (#N by D): dW/dr(|dx|) dx/|dx|, and 0 at dx = 0.
 
-    ``h`` is a scalar or has shape (N,). Returns an array of shape (N, D).
+    ``h`` is a scalar or has shape (N,). Returns an array of shape (N, D). |dx| is taken with the
+    largest component factored out, so it neither under- nor overflows; a zero component of dx
+    gives a zero component of the gradient even where dW/dr overflows.
     """
     separations = np.asarray(dx, dtype=float)
     if separations.ndim != 2 or separations.shape[1] not in (1, 2, 3):
         raise ValueError(f"`dx` must have shape (N, D) with D in 1..3, got {separations.shape}")
-    r = np.sqrt(np.sum(separations * separations, axis=1))
+    largest = np.max(np.abs(separations), axis=1)
+    safe_largest = np.where(largest == 0, 1.0, largest)
+    with np.errstate(over="ignore"):
+        r = largest * np.sqrt(np.sum((separations / safe_largest[:, None]) ** 2, axis=1))
     slope = dWdr(name, r, h, separations.shape[1], **params)
     safe_r = np.where(r == 0, 1.0, r)
-    gradient: Array = np.where(r[:, None] == 0, 0.0, (slope / safe_r)[:, None] * separations)
+    with np.errstate(invalid="ignore"):
+        gradient: Array = np.where(
+            (r[:, None] == 0) | (separations == 0), 0.0, slope[:, None] * (separations / safe_r[:, None])
+        )
     return gradient
 
 

@@ -63,6 +63,16 @@ constexpr Scalar inverse_power(Scalar h) {
   if constexpr (D == 5) return (inv * inv) * (inv * inv) * inv;
 }
 
+/// value / h^N, as value times 1/h N times: |value| moves monotonically towards the result, so
+/// it overflows (to +-inf) only if the result does, and a zero value stays exactly 0 for any h.
+template <int N, class Scalar>
+constexpr Scalar times_inverse_power(Scalar value, Scalar h) {
+  if (value == 0) return value;
+  const Scalar inv = Scalar(1) / h;
+  for (int i = 0; i < N; ++i) value *= inv;
+  return value;
+}
+
 }  // namespace detail
 
 /// Shared machinery: dimensional W and its derivatives from the derived kernel's f, df, d2f, and
@@ -78,33 +88,47 @@ class KernelBase {
     return sigma_[dim - 1];
   }
 
+  // Dimensional values, for any h > 0. Beyond the support they are exactly 0 (also where r / h
+  // overflows to inf). Inside, sigma_D f^(k)(q) is multiplied by 1/h one factor at a time, so no
+  // intermediate overflows ahead of the result: a value whose magnitude exceeds the largest double
+  // comes out as +-inf, a zero stays 0 (never 0 * inf = NaN), and a value below the smallest
+  // double underflows gradually towards 0.
+
   /// W(r, h) = sigma_D / h^D f(r / h).
   template <int D>
   Scalar W(Scalar r, Scalar h) const {
-    return sigma_[D - 1] * detail::inverse_power<D>(h) * self().template f<D>(r / h);
+    const Scalar q = r / h;
+    if (q > Derived::radius()) return 0;
+    return detail::times_inverse_power<D>(sigma_[D - 1] * self().template f<D>(q), h);
   }
   /// dW/dr = sigma_D / h^(D+1) f'(q).
   template <int D>
   Scalar dWdr(Scalar r, Scalar h) const {
-    return sigma_[D - 1] * detail::inverse_power<D + 1>(h) * self().template df<D>(r / h);
+    const Scalar q = r / h;
+    if (q > Derived::radius()) return 0;
+    return detail::times_inverse_power<D + 1>(sigma_[D - 1] * self().template df<D>(q), h);
   }
   /// d2W/dr2 = sigma_D / h^(D+2) f''(q).
   template <int D>
   Scalar d2Wdr2(Scalar r, Scalar h) const {
-    return sigma_[D - 1] * detail::inverse_power<D + 2>(h) * self().template d2f<D>(r / h);
+    const Scalar q = r / h;
+    if (q > Derived::radius()) return 0;
+    return detail::times_inverse_power<D + 2>(sigma_[D - 1] * self().template d2f<D>(q), h);
   }
   /// dW/dh = -sigma_D / h^(D+1) (D f(q) + q f'(q)).
   template <int D>
   Scalar dWdh(Scalar r, Scalar h) const {
     const Scalar q = r / h;
-    return -sigma_[D - 1] * detail::inverse_power<D + 1>(h) *
-           (Scalar(D) * self().template f<D>(q) + q * self().template df<D>(q));
+    if (q > Derived::radius()) return 0;
+    const Scalar shape = Scalar(D) * self().template f<D>(q) + q * self().template df<D>(q);
+    return detail::times_inverse_power<D + 1>(-sigma_[D - 1] * shape, h);
   }
   /// Laplacian of W in D dimensions: sigma_D / h^(D+2) (f'' + (D-1) f'/q). At q = 0 the limit
   /// D f''(0) when f'(0) = 0; a kernel with a cusp at 0 (f'(0) != 0) gives +-infinity for D > 1.
   template <int D>
   Scalar laplacianW(Scalar r, Scalar h) const {
     const Scalar q = r / h;
+    if (q > Derived::radius()) return 0;
     const Scalar d1 = self().template df<D>(q);
     const Scalar d2 = self().template d2f<D>(q);
     Scalar radial;
@@ -115,14 +139,19 @@ class KernelBase {
     } else {
       radial = std::copysign(std::numeric_limits<Scalar>::infinity(), d1);
     }
-    return sigma_[D - 1] * detail::inverse_power<D + 2>(h) * radial;
+    return detail::times_inverse_power<D + 2>(sigma_[D - 1] * radial, h);
   }
-  /// Gradient of W with respect to dx = x_a - x_b: dW/dr dx / |dx|, zero at dx = 0.
+  /// Gradient of W with respect to dx = x_a - x_b: dW/dr dx / |dx|, zero at dx = 0. |dx| is
+  /// taken without squaring under- or overflow, and a zero component of dx gives a zero
+  /// component even where dW/dr overflows.
   template <int D>
   Vector<Scalar, D> gradW(const Vector<Scalar, D>& dx, Scalar h) const {
-    const Scalar r = dx.norm();
+    const Scalar r = dx.stableNorm();
     if (r == 0) return Vector<Scalar, D>::Zero();
-    return (dWdr<D>(r, h) / r) * dx;
+    const Scalar slope = dWdr<D>(r, h);
+    Vector<Scalar, D> out;
+    for (int i = 0; i < D; ++i) out[i] = dx[i] == 0 ? Scalar(0) : slope * (dx[i] / r);
+    return out;
   }
 
   // Runtime-dimension forms, for callers that choose D at run time.
