@@ -157,8 +157,164 @@ def test_h_outside_accepted_range_is_rejected(impl, method, h):
             getattr(k, method)(np.array([0.0, 0.5 * h]), np.array([1.0, h]), 3)
 
 
-def test_h_range_ends_are_accepted():
-    k = sphcore.kernel("m4")
+@pytest.mark.parametrize("name", sphcore.kernel_names())
+def test_h_range_ends_are_accepted(name):
+    # the range is chosen so that W of every kernel at its defaults is an ordinary double at both ends
+    k = sphcore.kernel(name)
     assert (sphcore.kernels.H_MIN, sphcore.kernels.H_MAX) == (1e-100, 1e100)
-    assert k.W(0.0, H_MIN, 3) == pytest.approx(k.W(0.0, 1.0, 3) * 1e300, rel=1e-14)
-    assert k.W(0.0, H_MAX, 3) == pytest.approx(k.W(0.0, 1.0, 3) * 1e-300, rel=1e-14)
+    for dim in DIMS:
+        assert k.W(0.0, H_MIN, dim) == pytest.approx(k.W(0.0, 1.0, dim) * 1e100**dim, rel=1e-14)
+        assert k.W(0.0, H_MAX, dim) == pytest.approx(k.W(0.0, 1.0, dim) * 1e-100**dim, rel=1e-14)
+        assert k.W(0.0, H_MAX, dim) >= np.finfo(float).tiny
+
+
+# -- the whole accepted range of every kernel parameter -------------------------------------------
+
+#: (kernel, swept parameter, fixed parameters)
+FAMILIES = [
+    ("lorentzian", "eps", {}),
+    ("lorentzian_smooth", "eps", {}),
+    ("exponential", "alpha", {"squared": False}),
+    ("exponential", "alpha", {"squared": True}),
+]
+
+
+def _accepted_range(name, key):
+    (spec,) = [p for p in sphcore.kernels._CATALOGUE[name].params if p.name == key]
+    return spec.minimum, spec.maximum
+
+
+def _sweep():
+    """Both ends of each range exactly, and every fifth decade in between (log-uniform)."""
+    cases = []
+    for name, key, fixed in FAMILIES:
+        low, high = _accepted_range(name, key)
+        inner = 10.0 ** np.arange(math.ceil(math.log10(low)) + 5, math.log10(high), 5.0)
+        for value in (low, *inner, high):
+            cases.append((name, {key: float(value), **fixed}))
+    return cases
+
+
+RANGED = [("lorentzian", "eps"), ("lorentzian_smooth", "eps"), ("exponential", "alpha")]
+SWEEP = _sweep()
+SWEEP_IDS = ["-".join([name, *(f"{k}={v!r}" for k, v in params.items())]) for name, params in SWEEP]
+
+
+def _width(name, params):
+    return params["alpha"] if name == "exponential" else params["eps"]
+
+
+def _nodes(width, n=40):
+    """Gauss-Legendre nodes and weights in q on [0, 2] (every kernel swept has R = 2), on panels in
+    d = q/2 that double from width/16 (a Lorentzian or exponential of that width is then resolved
+    to rounding) and halve towards d = 1 (where the smooth taper flattens)."""
+    from scipy.special import roots_legendre
+
+    x, w = roots_legendre(n)
+    edges = [0.0, 1.0, *(1.0 - 2.0**-k for k in range(1, 40))]
+    b = width / 16.0
+    while b < 1.0:
+        edges.append(b)
+        b *= 2.0
+    q_edges = 2.0 * np.unique(edges)
+    a, b = q_edges[:-1, None], q_edges[1:, None]
+    return (0.5 * (a + b) + 0.5 * (b - a) * x).ravel(), (0.5 * (b - a) * w).ravel(), q_edges
+
+
+SURFACE = {1: 2.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}
+
+#: The normalisation integral must be 1 to this relative tolerance. Both quadratures (this one and
+#: the core's) converge to rounding on resolved panels, and the closed forms are free of
+#: cancellation; what is left is rounding accumulated over ~10^4 nodes and over up to ~700 terms
+#: of the incomplete-gamma series (alpha near 1/600), measured at no more than 6e-15 over every
+#: decade of the ranges. 1e-10 leaves four decades for other platforms' libm while still failing
+#: the old 3D Lorentzian form from eps ~ 1e3 on, and an unresolved quadrature by orders of magnitude.
+NORMALISATION_RTOL = 1e-10
+
+
+@pytest.mark.parametrize("impl", IMPLEMENTATIONS)
+@pytest.mark.parametrize(("name", "params"), SWEEP, ids=SWEEP_IDS)
+def test_parameter_range_ends_are_finite_and_normalised(impl, name, params):
+    k = _make(impl, name, **params)
+    x, w, q_edges = _nodes(_width(name, params))
+    q = np.union1d(np.linspace(0.0, k.radius, 801), q_edges)
+    cusp = name == "exponential" and not params["squared"]
+    for dim in DIMS:
+        sigma = k.sigma(dim)
+        assert math.isfinite(sigma) and sigma > 0, (dim, sigma)
+        total = SURFACE[dim] * sigma * float(np.dot(w, k.f(x, dim) * x ** (dim - 1)))
+        assert total == pytest.approx(1.0, rel=NORMALISATION_RTOL), dim
+        for method in RADIAL:
+            values = getattr(k, method)(q, 1.0, dim)
+            if method == "laplacianW" and cusp and dim > 1:
+                assert values[0] == -np.inf  # the documented value at a cusp
+                values = values[1:]
+            assert np.all(np.isfinite(values)), (method, dim)
+
+
+@pytest.mark.parametrize(("name", "params"), SWEEP, ids=SWEEP_IDS)
+def test_parameter_range_ends_have_finite_moments(name, params):
+    k = sphcore.kernel(name, **params)
+    x, w, _ = _nodes(_width(name, params))
+    # in units of the kernel's width: int f q^p dq ~ width^(p+1) underflows for p = 6 at width 1e-50,
+    # although the moment sigma_D int f q^p dq ~ width^(p+1-D) does not
+    scale = min(2.0 * _width(name, params), 1.0)
+    for dim in DIMS:
+        assert k.moment(0, dim) == pytest.approx(1.0, rel=NORMALISATION_RTOL), dim
+        sigma = k.sigma(dim) * scale**dim
+        for order in (2, 4):
+            scaled = float(np.dot(w / scale, k.f(x, dim) * (x / scale) ** (order + dim - 1)))
+            expected = SURFACE[dim] * sigma * scaled * scale**order
+            assert math.isfinite(expected) and expected > 0
+            assert k.moment(order, dim) == pytest.approx(expected, rel=NORMALISATION_RTOL), (order, dim)
+    ratio = k.radius / (2.0 * math.sqrt(k.moment(2, 3) / 3.0))  # Dehnen & Aly's H/h in 3D
+    assert math.isfinite(ratio) and ratio > 0
+
+
+@pytest.mark.parametrize("dim", DIMS)
+@pytest.mark.parametrize("alpha", [1e-3, 1e-6])
+@pytest.mark.parametrize("squared", [False, True])
+def test_exponential_moments_resolve_a_narrow_decay(alpha, squared, dim):
+    # the radial moments are a quadrature; on 16 uniform panels a decay length of 1e-3 was missed
+    k = sphcore.kernel("exponential", alpha=alpha, squared=squared)
+    assert k.moment(0, dim) == pytest.approx(1.0, rel=1e-13)
+
+
+def test_accepted_ranges_are_published():
+    for name, key, _ in FAMILIES:
+        assert _accepted_range(name, key) == (1e-50, 1e50)
+    assert (reference.WIDTH_MIN, reference.WIDTH_MAX) == (1e-50, 1e50)
+
+
+@pytest.mark.parametrize("impl", IMPLEMENTATIONS)
+@pytest.mark.parametrize(("name", "key"), RANGED)
+@pytest.mark.parametrize("value", [1e-160, 1e-51, 0.999e-50, 1.001e50, 1e51, 1e300])
+def test_parameter_outside_range_is_rejected(impl, name, key, value):
+    pattern = rf"`{key}` must be in \[1e-50, 1e\+50\], got " + f"{value!r}".replace("+", r"\+")
+    with pytest.raises(ValueError, match=pattern):
+        _make(impl, name, **{key: value})
+
+
+@pytest.mark.parametrize(("name", "key"), RANGED)
+def test_core_rejects_parameters_outside_range(name, key):
+    # the C++ constructors check too (C++ callers, and anyone reaching the core directly)
+    with pytest.raises(ValueError, match=rf"\b{key} must be in \[1e-50, 1e\+50\], got 1e-160"):
+        sphcore._core.Kernel(name, {key: 1e-160})
+    with pytest.raises(ValueError, match=rf"\b{key} must be finite and > 0, got -0\.25"):
+        sphcore._core.Kernel(name, {key: -0.25})
+
+
+@pytest.mark.parametrize("impl", IMPLEMENTATIONS)
+@pytest.mark.parametrize(
+    ("name", "params"),
+    [
+        ("lorentzian", {"eps": True}),
+        ("lorentzian_smooth", {"eps": np.True_}),
+        ("exponential", {"alpha": False}),
+        ("exponential", {"squared": 1}),
+        ("exponential", {"squared": 1.0}),
+    ],
+)
+def test_bool_parameters_stay_rejected(impl, name, params):
+    with pytest.raises(TypeError, match=rf"`{next(iter(params))}` must be"):
+        _make(impl, name, **params)

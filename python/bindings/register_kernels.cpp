@@ -140,6 +140,11 @@ void register_kernels(py::module_& m) {
              return std::visit([&](const auto& kk) { return kk.radial_moment(power, dim); }, k.kernel);
            },
            py::arg("power"), py::arg("dim"))
+      .def("moment",
+           [](const PyKernel& k, double order, int dim) {
+             return std::visit([&](const auto& kk) { return kk.moment(order, dim); }, k.kernel);
+           },
+           py::arg("order"), py::arg("dim"))
       .def("f", SPHCORE_UNARY(f), py::arg("q"), py::arg("dim"))
       .def("df", SPHCORE_UNARY(df), py::arg("q"), py::arg("dim"))
       .def("d2f", SPHCORE_UNARY(d2f), py::arg("q"), py::arg("dim"))
@@ -160,10 +165,10 @@ void register_kernels(py::module_& m) {
           for (const char* a : info.aliases) aliases.append(a);
           py::list params;
           for (const auto& p : info.params)
-            params.append(py::make_tuple(p.name, p.default_value, p.is_flag, p.description));
+            params.append(py::make_tuple(p.name, p.default_value, p.is_flag, p.description, p.minimum, p.maximum));
           out.append(py::make_tuple(info.name, aliases, params, info.summary));
         }
         return out;
       },
-      "Every kernel as (name, aliases, [(param, default, is_flag, description)], summary).");
+      "Every kernel as (name, aliases, [(param, default, is_flag, description, minimum, maximum)], summary).");
 }

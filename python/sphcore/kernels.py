@@ -53,10 +53,14 @@ def _require_h(value: ArrayLike) -> FloatArray:
 
 
 class ParamSpec(NamedTuple):
+    """A kernel parameter: a flag, or a real number in [minimum, maximum] (for flags 0 and 1)."""
+
     name: str
     default: float | bool
     is_flag: bool
     description: str
+    minimum: float
+    maximum: float
 
 
 class KernelSpec(NamedTuple):
@@ -72,8 +76,8 @@ def _load_catalogue() -> dict[str, KernelSpec]:
     catalogue: dict[str, KernelSpec] = {}
     for name, aliases, params, summary in _core.kernel_catalogue():
         specs = tuple(
-            ParamSpec(p, bool(default) if is_flag else float(default), bool(is_flag), doc)
-            for p, default, is_flag, doc in params
+            ParamSpec(p, bool(default) if is_flag else float(default), bool(is_flag), doc, low, high)
+            for p, default, is_flag, doc, low, high in params
         )
         catalogue[name] = KernelSpec(name, tuple(aliases), specs, summary)
     return catalogue
@@ -119,6 +123,9 @@ def _check_params(spec: KernelSpec, params: dict[str, Any]) -> dict[str, float]:
                 raise TypeError(f"`{key}` must be a real number, got {type(value).__name__} {value!r}")
             if not (math.isfinite(float(value)) and float(value) > 0):
                 raise ValueError(f"`{key}` must be finite and > 0, got {value!r}")
+            low, high = allowed[key].minimum, allowed[key].maximum
+            if not low <= float(value) <= high:
+                raise ValueError(f"`{key}` must be in [{low:g}, {high:g}], got {float(value)!r}")
             checked[key] = float(value)
     return checked
 
@@ -194,8 +201,11 @@ class Kernel:
         """The radial moment of W in units of h: the integral of |x|^order W(x, h=1) over R^dim.
         ``moment(0, dim)`` is 1 (the normalisation); ``moment(2, dim) / dim`` is the variance per axis."""
         dim = require_dim(dim)
-        surface = (2.0, 2.0 * math.pi, 4.0 * math.pi)[dim - 1]
-        return surface * self.sigma(dim) * self.radial_moment(order + dim - 1, dim)
+        if isinstance(order, bool) or not isinstance(order, numbers.Real) or not order > -dim:
+            raise ValueError(f"`order` must be a real number > -dim = {-dim}, got {order!r}")
+        # sigma_D is applied inside the quadrature: for a narrow kernel radial_moment (~ width^(order
+        # + D)) can underflow although the moment (~ width^order) does not.
+        return float(self._core.moment(float(order), dim))
 
     def _shape(self, method: Callable[[FloatArray, int], FloatArray], q: ArrayLike, dim: int) -> ArrayOrFloat:
         dim = require_dim(dim)

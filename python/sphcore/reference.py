@@ -138,12 +138,18 @@ def _piecewise(q: Array, pieces: Sequence[tuple[float, Callable[[Array], Array]]
     return out
 
 
+#: The accepted range of the width parameters ``eps`` and ``alpha``, as in the compiled core.
+WIDTH_MIN, WIDTH_MAX = 1e-50, 1e50
+
+
 def _check_positive_parameter(name: str, value: object) -> float:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
         raise TypeError(f"`{name}` must be a real number, got {value!r}")
     number = float(value)
     if not (math.isfinite(number) and number > 0.0):
         raise ValueError(f"`{name}` must be finite and > 0, got {number!r}")
+    if not WIDTH_MIN <= number <= WIDTH_MAX:
+        raise ValueError(f"`{name}` must be in [{WIDTH_MIN:g}, {WIDTH_MAX:g}], got {number!r}")
     return number
 
 
@@ -395,14 +401,15 @@ class _Lorentzian(_KernelDefinition):
 
     def _moment(self, dim: int) -> float:
         # integral_0^2 f q^(D-1) dq = 2^D integral_0^1 eps d^(D-1) / (pi (eps^2 + d^2)) dd
-        # For small eps, ln(1 + 1/eps^2) = ln(1 + eps^2) - 2 ln(eps) keeps 1/eps^2 from overflowing.
+        # For small eps, ln(1 + 1/eps^2) = ln(1 + eps^2) - 2 ln(eps) keeps 1/eps^2 from overflowing
+        # (for large eps 1/eps^2 >= 1e-100 in the accepted range).
         # For large eps, 1 - eps atan(1/eps) cancels (every digit by eps ~ 1e8); its series in
         # u = 1/eps^2 is sum_k (-u)^k / (2k + 3) * u, summed here from eps = 2 (u <= 1/4) on.
         e = self.eps
         if dim == 1:
             return 2.0 * math.atan(1.0 / e) / math.pi
         if dim == 2:
-            log_term = math.log1p(e * e) - 2.0 * math.log(e) if e < 1.0 else math.log1p(1.0 / (e * e))
+            log_term = math.log1p(e * e) - 2.0 * math.log(e) if e < 1.0 else math.log1p(1.0 / e**2)
             return 4.0 * e * log_term / (2.0 * math.pi)
         if e < 2.0:
             return 8.0 * (e / math.pi) * (1.0 - e * math.atan(1.0 / e))
@@ -523,9 +530,18 @@ def kernel_defaults(name: str) -> dict[str, Param]:
 
 
 @cache
+def _checked_definition(name: str, typed_params: tuple[tuple[str, type, Param], ...]) -> _KernelDefinition:
+    # Keyed on the values' types too: True == 1.0 and hash(True) == hash(1.0), so a cache keyed on
+    # the values alone would hand eps=True the kernel built for eps=1.0 instead of rejecting it.
+    return _build_definition(name, {key: value for key, _, value in typed_params})
+
+
 def _definition(name: str, frozen_params: tuple[tuple[str, Param], ...]) -> _KernelDefinition:
+    return _checked_definition(name, tuple((key, type(value), value) for key, value in frozen_params))
+
+
+def _build_definition(name: str, params: dict[str, Param]) -> _KernelDefinition:
     cls = _DEFINITIONS[canonical_name(name)]
-    params = dict(frozen_params)
     for key in params:
         if key not in cls.defaults:
             raise TypeError(f"kernel {cls.name!r} takes no parameter {key!r}")

@@ -13,12 +13,15 @@
 
 namespace sphcore {
 
-/// A kernel parameter's name, default and kind (a flag is 0 or 1; otherwise a positive real).
+/// A kernel parameter's name, default and kind (a flag is 0 or 1; otherwise a real number in
+/// [minimum, maximum], the range its kernel accepts).
 struct ParamSpec {
   const char* name;
   double default_value;
   bool is_flag;
   const char* description;
+  double minimum = 0.0;
+  double maximum = 1.0;
 };
 
 /// One entry of the catalogue.
@@ -36,16 +39,19 @@ inline const std::vector<KernelInfo>& kernel_catalogue() {
       {"quartic_spline_efg", {"W2"}, {}, "quartic spline 1 - 6d^2 + 8d^3 - 3d^4, the paper's W2, R = 2"},
       {"exponential",
        {"W3"},
-       {{"alpha", 0.3, false, "decay length in units of d_W = 2h"},
+       {{"alpha", 0.3, false, "decay length in units of d_W = 2h", Exponential<double>::alpha_min,
+         Exponential<double>::alpha_max},
         {"squared", 0.0, true, "use exp(-(d/alpha)^2) (Liu's book) instead of the printed exp(-d/alpha)"}},
        "exponential exp(-d/alpha), the paper's W3, R = 2"},
       {"lorentzian",
        {"W_eps", "smeared_heaviside"},
-       {{"eps", 0.1, false, "width of the Lorentzian in units of d_W = 2h"}},
+       {{"eps", 0.1, false, "width of the Lorentzian in units of d_W = 2h", Lorentzian<double>::eps_min,
+         Lorentzian<double>::eps_max}},
        "truncated Lorentzian eps/(pi(eps^2+d^2)), the paper's W_eps, R = 2"},
       {"lorentzian_smooth",
        {},
-       {{"eps", 0.1, false, "width of the Lorentzian in units of d_W = 2h"}},
+       {{"eps", 0.1, false, "width of the Lorentzian in units of d_W = 2h", LorentzianSmooth<double>::eps_min,
+         LorentzianSmooth<double>::eps_max}},
        "W_eps times the bump exp(-d^2/(1-d^2)): C-infinity on R^D, R = 2"},
       {"m4", {"cubic"}, {}, "Schoenberg/Monaghan cubic B-spline M4, R = 2"},
       {"m5", {"quartic"}, {}, "Schoenberg quartic B-spline M5, R = 2.5"},

@@ -17,6 +17,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -46,9 +48,30 @@ inline void require_dim(int dim) {
   if (dim < 1 || dim > 3) throw std::invalid_argument("dim must be 1, 2 or 3, got " + std::to_string(dim));
 }
 
+/// The shortest of %.15g, %.16g, %.17g that reads back as value (so 1e-160 prints as 1e-160).
+inline std::string format_number(double value) {
+  char buffer[32];
+  for (int digits = 15; digits <= 17; ++digits) {
+    std::snprintf(buffer, sizeof buffer, "%.*g", digits, value);
+    if (std::strtod(buffer, nullptr) == value) break;
+  }
+  return buffer;
+}
+
 inline double require_positive(const char* what, double value) {
   if (!(std::isfinite(value) && value > 0.0)) {
-    throw std::invalid_argument(std::string(what) + " must be finite and > 0, got " + std::to_string(value));
+    throw std::invalid_argument(std::string(what) + " must be finite and > 0, got " + format_number(value));
+  }
+  return value;
+}
+
+/// value if it is finite and in [low, high]; std::invalid_argument naming it otherwise.
+inline double require_in_range(const char* what, double value, double low, double high) {
+  require_positive(what, value);
+  if (!(value >= low && value <= high)) {
+    char bounds[64];
+    std::snprintf(bounds, sizeof bounds, "[%g, %g]", low, high);
+    throw std::invalid_argument(std::string(what) + " must be in " + bounds + ", got " + format_number(value));
   }
   return value;
 }
@@ -195,6 +218,21 @@ class KernelBase {
     });
   }
 
+  /// The radial moment of W in units of h: int |x|^order W(x, h = 1) d^Dx
+  /// = S_D sigma_D int_0^R f q^(order+D-1) dq, order > -dim. sigma_D and q^(D-1) are inside the
+  /// integrand, so the high moments of a narrow kernel (~ width^order) do not underflow through a
+  /// radial_moment (~ width^(order+D)) far smaller than the result.
+  double moment(double order, int dim) const {
+    return dispatch(dim, [&](auto d) {
+      constexpr int D = decltype(d)::value;
+      const double s = double(sigma_[D - 1]);
+      const auto integrand = [&](double q) {
+        return s * double(self().template f<D>(Scalar(q))) * std::pow(q, D - 1) * std::pow(q, order);
+      };
+      return unit_sphere_surface(D) * detail::composite_gauss_legendre(integrand, self().panels());
+    });
+  }
+
   /// Quadrature panels in q: the knots (Gauss-Legendre is exact on polynomial pieces); kernels
   /// that are not piecewise polynomial refine them.
   std::vector<double> panels() const {
@@ -280,35 +318,62 @@ inline std::vector<double> uniform_panels(double radius, int count) {
   return breaks;
 }
 
+/// Panels in q = 2d for a feature of width `width` in d at the origin: breaks at 2 width 2^k / 16
+/// below d = `upto`, so each panel is no wider than its distance from the origin plus width / 16
+/// (Gauss-Legendre then converges geometrically on a Lorentzian or an exponential of that width),
+/// and a last panel up to d = 1. At most ~1100 breaks for any width > 0 (the doubling starts no
+/// lower than the smallest normal double).
+inline std::vector<double> graded_panels(double width, double upto) {
+  std::vector<double> breaks{0.0};
+  for (double b = std::max(width / 16.0, std::numeric_limits<double>::min()); b < upto; b *= 2.0) {
+    breaks.push_back(2.0 * b);
+  }
+  breaks.push_back(2.0);
+  return breaks;
+}
+
 /// Panels in q = 2d for a Lorentzian core of width eps in d: geometric on the scale eps around
 /// the origin, and towards the edge, where a taper flattens.
 inline std::vector<double> lorentzian_panels(double eps) {
-  std::vector<double> breaks{0.0};
-  for (double b = eps / 16.0; b < 0.5; b *= 2.0) breaks.push_back(2.0 * b);
+  std::vector<double> breaks = graded_panels(eps, 0.5);
   for (int k = 1; k <= 12; ++k) breaks.push_back(2.0 * (1.0 - std::ldexp(1.0, -k)));
-  breaks.push_back(2.0);
   std::sort(breaks.begin(), breaks.end());
   breaks.erase(std::unique(breaks.begin(), breaks.end()), breaks.end());
   return breaks;
 }
 }  // namespace detail
 
+/// The accepted range of the width parameters eps (Lorentzians) and alpha (exponential), in units
+/// of d_W = 2h, chosen from a sweep over every decade: inside it sigma_D, the normalisation, the
+/// moments and, at h = 1, W and its derivatives are finite (and normalised) in 1, 2 and 3
+/// dimensions. The nearest failures lie ten decades below the lower end: d2W/dr2 of the
+/// exponential in 3D exceeds the largest double below alpha ~ 6e-63 (it grows as
+/// 1 / (256 pi alpha^5)), and an intermediate of lorentzian_smooth's d2f overflows below
+/// eps ~ 1e-61. Nothing fails up to 1e153; the upper end mirrors the lower one, far beyond where
+/// the kernels equal their eps, alpha -> infinity limits to rounding.
+inline constexpr double width_parameter_min = 1e-50;
+inline constexpr double width_parameter_max = 1e50;
+
 /// W3 of Yuan, Fu & Yu: f = exp(-d/alpha) as printed (a cusp at 0), or with squared = true Liu's
 /// book form exp(-(d/alpha)^2); d = q/2, R = 2. Normalised in closed form through the lower
-/// incomplete gamma function.
+/// incomplete gamma function. alpha in [alpha_min, alpha_max].
 template <class Scalar = double>
 class Exponential : public KernelBase<Exponential<Scalar>, Scalar> {
  public:
   static constexpr const char* name = "exponential";
+  static constexpr double alpha_min = width_parameter_min;
+  static constexpr double alpha_max = width_parameter_max;
   explicit Exponential(double alpha = 0.3, bool squared = false)
-      : alpha_(detail::require_positive("alpha", alpha)), squared_(squared), scale_(Scalar(2 * alpha)) {
+      : alpha_(detail::require_in_range("alpha", alpha, alpha_min, alpha_max)),
+        squared_(squared),
+        scale_(Scalar(2 * alpha)) {
     this->normalise();
   }
   static constexpr Scalar radius() { return 2; }
   static std::array<double, 2> knots() { return {0.0, 2.0}; }
   double alpha() const { return alpha_; }
   bool squared() const { return squared_; }
-  std::vector<double> panels() const { return detail::uniform_panels(2.0, 16); }
+  std::vector<double> panels() const { return detail::graded_panels(alpha_, 1.0); }
   std::vector<KernelParam> params() const { return {{"alpha", alpha_}, {"squared", squared_ ? 1.0 : 0.0}}; }
 
   template <int D>
@@ -329,11 +394,14 @@ class Exponential : public KernelBase<Exponential<Scalar>, Scalar> {
     const Scalar s = q / scale_;
     return squared_ ? (4 * s * s - 2) / (scale_ * scale_) * std::exp(-s * s) : std::exp(-s) / (scale_ * scale_);
   }
-  /// int_0^2 f q^(D-1) dq = s^D gamma(D, 2/s), or s^D gamma(D/2, (2/s)^2) / 2 when squared.
+  /// int_0^2 f q^(D-1) dq = s^D gamma(D, 2/s), or s^D gamma(D/2, (2/s)^2) / 2 when squared
+  /// (s = 2 alpha). With x = 2/s = 1/alpha these are 2^D gamma(D, x) / x^D and
+  /// 2^D gamma(D/2, x^2) / x^D / 2, taken as one factor: s^D and gamma(a, x) on their own
+  /// under- and overflow at extreme alpha (and at large alpha their product lost digits).
   double radial_integral(int dim) const {
-    const double s = 2.0 * alpha_, x = 2.0 / s;
-    if (squared_) return std::pow(s, dim) * detail::lower_incomplete_gamma(0.5 * dim, x * x) / 2.0;
-    return std::pow(s, dim) * detail::lower_incomplete_gamma(dim, x);
+    const double x = 1.0 / alpha_, scale = std::pow(2.0, dim);
+    if (squared_) return scale * detail::lower_incomplete_gamma_over_power(0.5 * dim, x * x) / 2.0;
+    return scale * detail::lower_incomplete_gamma_over_power(dim, x);
   }
 
  private:
@@ -344,11 +412,13 @@ class Exponential : public KernelBase<Exponential<Scalar>, Scalar> {
 
 
 namespace detail {
-/// eps ln(1 + 1/eps^2), without overflowing 1/eps^2 for small eps: there it is
-/// eps (ln(1 + eps^2) - 2 ln eps), a sum of two positive terms.
+/// eps ln(1 + 1/eps^2), with neither 1/eps^2 overflowing for small eps (there it is
+/// eps (ln(1 + eps^2) - 2 ln eps), a sum of two positive terms) nor underflowing for large eps
+/// (there it is (1/eps) ln(1 + u) / u, u = 1/eps^2, and ln(1 + u) / u = 1 - u/2 + u^2/3 for tiny u).
 inline double lorentzian_moment_2d(double eps) {
   if (eps < 1.0) return eps * (std::log1p(eps * eps) - 2.0 * std::log(eps));
-  return eps * std::log1p(1.0 / (eps * eps));
+  const double t = 1.0 / eps, u = t * t;
+  return t * (u < 1e-8 ? 1.0 - u * (0.5 - u / 3.0) : std::log1p(u) / u);
 }
 
 /// eps (1 - eps atan(1/eps)). The difference cancels for large eps (all digits by eps ~ 1e8), so
@@ -368,34 +438,46 @@ inline double lorentzian_moment_3d(double eps) {
 /// edge: f(R)/f(0) = eps^2 / (1 + eps^2), so W is discontinuous there. Normalised in closed form:
 /// int_0^1 f d^(D-1) dd = atan(1/eps)/pi, eps ln(1 + 1/eps^2)/(2 pi), (eps/pi)(1 - eps atan(1/eps)),
 /// the last two in forms that neither overflow nor cancel (detail::lorentzian_moment_2d, _3d).
+/// The shape is evaluated in t = d / eps, f = 1 / (pi eps (1 + t^2)), so that no power of eps
+/// beyond the one each quantity scales with is formed. eps in [eps_min, eps_max].
 template <class Scalar = double>
 class Lorentzian : public KernelBase<Lorentzian<Scalar>, Scalar> {
  public:
   static constexpr const char* name = "lorentzian";
-  explicit Lorentzian(double eps = 0.1) : eps_(detail::require_positive("eps", eps)) { this->normalise(); }
+  static constexpr double eps_min = width_parameter_min;
+  static constexpr double eps_max = width_parameter_max;
+  explicit Lorentzian(double eps = 0.1)
+      : eps_(detail::require_in_range("eps", eps, eps_min, eps_max)),
+        c0_(1.0 / (pi * eps_)),
+        c1_(c0_ / eps_),
+        c2_(c1_ / (2.0 * eps_)) {
+    this->normalise();
+  }
   static constexpr Scalar radius() { return 2; }
   static std::array<double, 2> knots() { return {0.0, 2.0}; }
   double eps() const { return eps_; }
   std::vector<KernelParam> params() const { return {{"eps", eps_}}; }
   std::vector<double> panels() const { return detail::lorentzian_panels(eps_); }
 
+  // With t = d / eps and g = 1 + t^2: f = c0 / g, df/dq = -c1 t / g^2, d2f/dq2 = -c2 (1 - 3t^2) / g^3,
+  // c0 = 1 / (pi eps), c1 = c0 / eps, c2 = c1 / (2 eps); each division by g keeps the size in range.
   template <int D>
   Scalar f(Scalar q) const {
     if (q > 2) return 0;
-    const Scalar d = q / 2, e = Scalar(eps_);
-    return e / (Scalar(pi) * (e * e + d * d));
+    const Scalar t = q / Scalar(2 * eps_);
+    return Scalar(c0_) / (1 + t * t);
   }
   template <int D>
   Scalar df(Scalar q) const {
     if (q > 2) return 0;
-    const Scalar d = q / 2, e = Scalar(eps_), g = e * e + d * d;
-    return -e * d / (Scalar(pi) * g * g);
+    const Scalar t = q / Scalar(2 * eps_), g = 1 + t * t;
+    return -Scalar(c1_) * (t / g) / g;
   }
   template <int D>
   Scalar d2f(Scalar q) const {
     if (q > 2) return 0;
-    const Scalar d = q / 2, e = Scalar(eps_), g = e * e + d * d;
-    return -e * (e * e - 3 * d * d) / (2 * Scalar(pi) * g * g * g);
+    const Scalar t = q / Scalar(2 * eps_), g = 1 + t * t;
+    return -Scalar(c2_) * ((1 - 3 * t * t) / g) / g / g;
   }
   double radial_integral(int dim) const {
     const double scale = std::pow(2.0, dim);  // dq q^(D-1) = 2^D dd d^(D-1)
@@ -406,18 +488,24 @@ class Lorentzian : public KernelBase<Lorentzian<Scalar>, Scalar> {
 
  private:
   double eps_;
+  double c0_, c1_, c2_;  // 1 / (pi eps), 1 / (pi eps^2), 1 / (2 pi eps^3)
 };
 
 /// W_eps made C-infinity on all of R^D: f = eps / (pi (eps^2 + d^2)) * exp(-d^2 / (1 - d^2)) for
 /// d = q/2 < 1, 0 beyond. The factor is the standard bump exp(1 - 1/(1 - d^2)): a function of d^2
 /// (so the kernel stays smooth through the origin), equal to 1 - d^2 + O(d^4) near the core, and
 /// vanishing with every derivative at d = 1 (so W is smooth through the support edge, which the
-/// truncated Lorentzian is not). Normalised by graded Gauss-Legendre quadrature.
+/// truncated Lorentzian is not). Normalised by graded Gauss-Legendre quadrature. eps in
+/// [eps_min, eps_max].
 template <class Scalar = double>
 class LorentzianSmooth : public KernelBase<LorentzianSmooth<Scalar>, Scalar> {
  public:
   static constexpr const char* name = "lorentzian_smooth";
-  explicit LorentzianSmooth(double eps = 0.1) : eps_(detail::require_positive("eps", eps)) { this->normalise(); }
+  static constexpr double eps_min = width_parameter_min;
+  static constexpr double eps_max = width_parameter_max;
+  explicit LorentzianSmooth(double eps = 0.1) : eps_(detail::require_in_range("eps", eps, eps_min, eps_max)) {
+    this->normalise();
+  }
   static constexpr Scalar radius() { return 2; }
   static std::array<double, 2> knots() { return {0.0, 2.0}; }
   double eps() const { return eps_; }

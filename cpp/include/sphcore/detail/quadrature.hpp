@@ -90,4 +90,19 @@ inline double lower_incomplete_gamma(double a, double x) {
   throw std::runtime_error("lower_incomplete_gamma: series did not converge");
 }
 
+/// gamma(a, x) / x^a for a > 0, x >= 0 (1/a at x = 0), by the same series without the factor x^a:
+/// e^(-x) sum_k x^k / (a (a+1) ... (a+k)). Finite wherever the quotient is, also where x^a and
+/// gamma(a, x) on their own under- or overflow.
+inline double lower_incomplete_gamma_over_power(double a, double x) {
+  if (x > 600.0) return std::tgamma(a) * std::pow(x, -a);  // the upper tail is below rounding
+  double term = 1.0 / a;
+  double sum = term;
+  for (int k = 1; k < 100000; ++k) {
+    term *= x / (a + k);
+    sum += term;
+    if (term <= sum * 1e-17) return std::exp(-x) * sum;
+  }
+  throw std::runtime_error("lower_incomplete_gamma_over_power: series did not converge");
+}
+
 }  // namespace sphcore::detail
