@@ -183,7 +183,7 @@ def test_far_periodic_queries_are_wrapped_into_the_box():
 @pytest.mark.parametrize("h", [1e-300, 1e-120, 1e300, 1e101])
 def test_smoothing_lengths_outside_the_accepted_range_are_rejected(h):
     x = RNG.random((10, 3))
-    with pytest.raises(ValueError, match=r"`h` must lie in \[1e-100, 1e\+100\]"):
+    with pytest.raises(ValueError, match=r"`h` must be in \[1e-100, 1e\+100\]"):
         sphcore.interpolate(x, np.ones(10), h, x[:2], volumes=np.ones(10), normalize=True)
 
 

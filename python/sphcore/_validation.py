@@ -140,13 +140,18 @@ def require_smoothing(name: str, value: Any, n: int, count_name: str = "particle
     array = as_float_array(name, value)
     if array.ndim > 1 or (array.ndim == 1 and array.shape[0] != n):
         raise ValueError(f"`{name}` must be a scalar or have shape ({n},) (one per {count_name}), got {array.shape}")
-    require_positive(name, array)
-    bad = (array < H_MIN) | (array > H_MAX)
+    require_h_range(name, require_positive(name, array))
+    return array.reshape(-1) if array.ndim == 1 else array.reshape(1)
+
+
+def require_h_range(name: str, array: FloatArray) -> FloatArray:
+    """Smoothing lengths in [H_MIN, H_MAX] (the one range of the kernels and the interpolation)."""
+    bad = ~((array >= H_MIN) & (array <= H_MAX))
     if bad.any():
         raise ValueError(
-            f"`{name}` must lie in [{H_MIN:g}, {H_MAX:g}], got {float(array[bad].flat[0])!r}{_first_bad(bad)}"
+            f"`{name}` must be in [{H_MIN:g}, {H_MAX:g}], got {float(array[bad].flat[0])!r}{_first_bad(bad)}"
         )
-    return array.reshape(-1) if array.ndim == 1 else array.reshape(1)
+    return array
 
 
 def require_h_ratio(smallest: float, largest: float, what: str) -> None:

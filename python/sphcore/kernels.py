@@ -23,11 +23,13 @@ from numpy.typing import ArrayLike
 
 from . import _core
 from ._validation import (
+    H_MAX,
+    H_MIN,
     FloatArray,
-    _first_bad,
     as_float_array,
     broadcast,
     require_dim,
+    require_h_range,
     require_nonnegative,
     require_points,
     require_positive,
@@ -37,19 +39,10 @@ __all__ = ["H_MAX", "H_MIN", "Kernel", "KernelSpec", "kernel", "kernel_names", "
 
 ArrayOrFloat = Union[FloatArray, float]
 
-#: The accepted range of the smoothing length h of the dimensional kernel functions (see the
-#: module docstring): W of every kernel at its default parameters stays an ordinary double.
-H_MIN = 1e-100
-H_MAX = 1e100
-
-
 def _require_h(value: ArrayLike) -> FloatArray:
-    hh = require_positive("h", as_float_array("h", value))
-    bad = ~((hh >= H_MIN) & (hh <= H_MAX))
-    if bad.any():
-        got = float(hh[bad].flat[0])
-        raise ValueError(f"`h` must be in [{H_MIN:g}, {H_MAX:g}], got {got!r}{_first_bad(bad)}")
-    return hh
+    """h in the accepted range [H_MIN, H_MAX] (the interpolation's too): W of every kernel at its
+    default parameters stays an ordinary double there."""
+    return require_h_range("h", require_positive("h", as_float_array("h", value)))
 
 
 class ParamSpec(NamedTuple):
