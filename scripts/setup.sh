@@ -2,6 +2,11 @@
 # Eigen comes from Debian where apt is available (as root); otherwise the build falls back to the
 # PyPI wheel cmeel-eigen. Python packages come from PyPI into the active virtual environment, or
 # into ./.venv when none is active.
+#
+# The extension is built only when its sources changed: a hash of the C++ headers, the bindings,
+# the Python package, the CMake files and pyproject.toml (and of CMAKE_ARGS) is kept in the
+# environment beside the wheel built from them, with the extras installed since. An unchanged
+# tree reuses that wheel; a new extra only installs its packages. SPHCORE_REBUILD=1 forces a build.
 set -euo pipefail
 repo_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo_root"
@@ -15,11 +20,72 @@ if [ -z "${VIRTUAL_ENV:-}" ]; then
   if [ ! -x .venv/bin/python ]; then
     echo "sphcore: creating the virtual environment .venv"
     python3 -m venv .venv
+    .venv/bin/python -m pip install -q --upgrade pip
   fi
   # shellcheck disable=SC1091
   . .venv/bin/activate
 fi
 
-echo "sphcore: building and installing sphcore${1:+ with [$1]} (pip install .)"
-python -m pip install -q --upgrade pip
-python -m pip install -q ".${1:+[$1]}"
+sphcore_extra="${1:-}"
+sphcore_state="$VIRTUAL_ENV/.sphcore-build"   # the built wheel and the stamp describing it
+sphcore_hash="$(python - <<'EOF'
+import hashlib, os, sys
+digest = hashlib.sha256()
+roots = ["CMakeLists.txt", "pyproject.toml", "cmake", "cpp/include", "python"]
+for root in roots:
+    paths = [root] if os.path.isfile(root) else sorted(
+        os.path.join(folder, name)
+        for folder, subfolders, names in os.walk(root)
+        if "__pycache__" not in folder
+        for name in names
+        if not name.endswith(".pyc")
+    )
+    for path in sorted(paths):
+        digest.update(path.encode() + b"\0")
+        with open(path, "rb") as source:
+            digest.update(hashlib.sha256(source.read()).digest())
+digest.update(("CMAKE_ARGS=" + os.environ.get("CMAKE_ARGS", "")).encode())
+digest.update(sys.version.encode())
+print(digest.hexdigest())
+EOF
+)"
+
+# The stamp is one line: the source hash, then the extras installed from that build.
+sphcore_built_hash=""
+sphcore_built_extras=""
+if [ -f "$sphcore_state/stamp" ]; then
+  read -r sphcore_built_hash sphcore_built_extras <"$sphcore_state/stamp" || true
+fi
+sphcore_wheel="$(ls "$sphcore_state"/sphcore-*.whl 2>/dev/null | head -n 1 || true)"
+
+if [ "${SPHCORE_REBUILD:-0}" = 0 ] && [ "$sphcore_built_hash" = "$sphcore_hash" ] && [ -n "$sphcore_wheel" ] \
+  && python -c "import sphcore._core" 2>/dev/null; then
+  if [ -z "$sphcore_extra" ] || [[ " $sphcore_built_extras " == *" $sphcore_extra "* ]]; then
+    echo "sphcore: up to date, no rebuild (sources unchanged since the last build; SPHCORE_REBUILD=1 forces one)"
+  else
+    echo "sphcore: sources unchanged, no rebuild; installing the packages of [$sphcore_extra]"
+    python -m pip install -q "$sphcore_wheel[$sphcore_extra]"
+    echo "$sphcore_hash $sphcore_built_extras $sphcore_extra" >"$sphcore_state/stamp"
+  fi
+else
+  echo "sphcore: building the extension (C++17, optimised; a minute or two on two cores)"
+  rm -rf "$sphcore_state"
+  mkdir -p "$sphcore_state"
+  sphcore_log="$sphcore_state/build.log"
+  sphcore_start=$SECONDS
+  # pip -v passes on CMake's and Ninja's output; keep its progress lines and CMake's findings.
+  python -m pip wheel -v --no-deps -w "$sphcore_state" . 2>&1 | tee "$sphcore_log" \
+    | grep --line-buffered -E '^\s*(\[[0-9]+/[0-9]+\]|-- (Found|Eigen|Build files|sphcore)|\*\*\* )' \
+    | sed -u 's/^/  /' || true
+  sphcore_wheel="$(ls "$sphcore_state"/sphcore-*.whl 2>/dev/null | head -n 1 || true)"
+  if [ -z "$sphcore_wheel" ]; then
+    echo "sphcore: the build failed; the last lines of its log ($sphcore_log):" >&2
+    tail -n 40 "$sphcore_log" >&2
+    return 1 2>/dev/null || exit 1
+  fi
+  echo "sphcore: built $(basename "$sphcore_wheel") in $((SECONDS - sphcore_start)) s"
+  echo "sphcore: installing sphcore${sphcore_extra:+ with [$sphcore_extra]}"
+  python -m pip install -q --force-reinstall --no-deps "$sphcore_wheel"
+  python -m pip install -q "$sphcore_wheel${sphcore_extra:+[$sphcore_extra]}"
+  echo "$sphcore_hash $sphcore_extra" >"$sphcore_state/stamp"
+fi
