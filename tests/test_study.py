@@ -134,6 +134,10 @@ def test_files_and_figures(report: tuple[Path, dict[str, Any]]) -> None:
     assert html.count("data:image/png;base64,") == len(data["figures"])
     assert "src='http" not in html and 'src="http' not in html  # self-contained
     assert "Verdicts" in html and "does not hold" in html
+    for text in (markdown, html):
+        assert "D. Yuan, H. Fu, J. Yu" in text
+        assert "International Journal of Engineering Research and Development 7(3), 93-97 (May 2013)" in text
+    assert data["paper"].startswith('D. Yuan, H. Fu, J. Yu, "An Infinity Differentiable Weight Function')
 
 
 def test_deterministic(tmp_path: Path) -> None:

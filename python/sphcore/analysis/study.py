@@ -28,6 +28,13 @@ from .progress import Progress
 
 __all__ = ["StudyOptions", "StudyResult", "Verdict", "run_study", "write_report"]
 
+#: The paper whose claims the study tests.
+PAPER = (
+    'D. Yuan, H. Fu, J. Yu, "An Infinity Differentiable Weight Function for Smoothed Particle '
+    'Hydrodynamics Approaches", International Journal of Engineering Research and Development '
+    "7(3), 93-97 (May 2013)"
+)
+
 PAPER_KERNELS: list[tuple[str, dict[str, Any]]] = [
     ("cubic_spline_liu", {}),
     ("quartic_spline_efg", {}),
@@ -89,6 +96,7 @@ class StudyResult:
     def as_dict(self) -> dict[str, Any]:
         return {
             "sphcore_version": __version__,
+            "paper": PAPER,
             "options": asdict(self.options),
             "properties": [p.as_dict() for p in self.properties],
             "prefactor": [p.as_dict() for p in self.prefactor],
@@ -587,6 +595,7 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
               property_md: Callable[[Any], str], prefactor_md: Callable[[Any], str]) -> Document:
     options = result.options
     doc = Document("sphcore study: the claims of Yuan, Fu & Yu on W_eps, measured")
+    doc.add(Paragraph(f"The paper: {PAPER}."))
     mode = "quick" if options.quick else "full"
     doc.add(Paragraph(
         f"sphcore {__version__}, {mode} study, dimensions {', '.join(map(str, options.dims))}, seed {options.seed}. "
