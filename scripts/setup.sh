@@ -68,15 +68,24 @@ if [ "${SPHCORE_REBUILD:-0}" = 0 ] && [ "$sphcore_built_hash" = "$sphcore_hash" 
     echo "$sphcore_hash $sphcore_built_extras $sphcore_extra" >"$sphcore_state/stamp"
   fi
 else
-  echo "sphcore: building the extension (C++17, optimised; a minute or two on two cores)"
+  echo "sphcore: building the extension (C++17, optimised; one to a few minutes on two cores)"
   rm -rf "$sphcore_state"
   mkdir -p "$sphcore_state"
   sphcore_log="$sphcore_state/build.log"
   sphcore_start=$SECONDS
+  # A line every 30 s through the long compile steps; it stops with this shell if interrupted.
+  (
+    while sleep 30 </dev/null >/dev/null 2>&1 && kill -0 $$ 2>/dev/null; do
+      echo "      ... still building ($((SECONDS - sphcore_start)) s)"
+    done
+  ) &
+  sphcore_ticker=$!
   # pip -v passes on CMake's and Ninja's output; keep its progress lines and CMake's findings.
   python -m pip wheel -v --no-deps -w "$sphcore_state" . 2>&1 | tee "$sphcore_log" \
     | grep --line-buffered -E '^\s*(\[[0-9]+/[0-9]+\]|-- (Found|Eigen|Build files|sphcore)|\*\*\* )' \
     | sed -u 's/^/  /' || true
+  kill "$sphcore_ticker" 2>/dev/null || true
+  wait "$sphcore_ticker" 2>/dev/null || true
   sphcore_wheel="$(ls "$sphcore_state"/sphcore-*.whl 2>/dev/null | head -n 1 || true)"
   if [ -z "$sphcore_wheel" ]; then
     echo "sphcore: the build failed; the last lines of its log ($sphcore_log):" >&2
