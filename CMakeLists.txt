@@ -13,6 +13,7 @@ else()
 endif()
 option(SPHCORE_BUILD_PYTHON "Build the Python extension sphcore._core" ${_sphcore_python_default})
 option(SPHCORE_INSTALL "Install the headers and the CMake package" ON)
+option(SPHCORE_BUILD_TESTS "Build the C++ tests (cpp/tests, doctest), run by ctest" OFF)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(GNUInstallDirs)
@@ -49,6 +50,11 @@ if(SPHCORE_INSTALL)
   install(FILES "${CMAKE_CURRENT_BINARY_DIR}/sphcoreConfig.cmake" "${CMAKE_CURRENT_BINARY_DIR}/sphcoreConfigVersion.cmake"
                 cmake/sphcoreFindEigen.cmake
           DESTINATION ${SPHCORE_INSTALL_CMAKEDIR})
+endif()
+
+if(SPHCORE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(cpp/tests)
 endif()
 
 if(SPHCORE_BUILD_PYTHON)

@@ -1,0 +1,20 @@
+# C++ tests of the headers (doctest, from Debian's doctest-dev or any CMake package of it), run
+# by ctest. The interpolation tests run twice: with the loops chosen at run time and with the
+# portable loops forced (SPHCORE_NO_AVX512=1), each against a brute-force sum.
+find_package(doctest REQUIRED)
+find_package(OpenMP COMPONENTS CXX)
+
+add_executable(sphcore_tests main.cpp test_kernels.cpp test_search.cpp test_corrections.cpp test_interpolate.cpp)
+target_link_libraries(sphcore_tests PRIVATE sphcore::sphcore doctest::doctest)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(sphcore_tests PRIVATE OpenMP::OpenMP_CXX)
+endif()
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  # -Wno-maybe-uninitialized: GCC 12 flags its own AVX-512 intrinsics (`__Y = __Y`).
+  target_compile_options(sphcore_tests PRIVATE -Wall -Wextra -Wno-maybe-uninitialized -fno-math-errno
+                                               -fno-trapping-math)
+endif()
+
+add_test(NAME sphcore_tests COMMAND sphcore_tests)
+add_test(NAME sphcore_tests_portable_loops COMMAND sphcore_tests --test-suite=interpolate)
+set_tests_properties(sphcore_tests_portable_loops PROPERTIES ENVIRONMENT "SPHCORE_NO_AVX512=1")

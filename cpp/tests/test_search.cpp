@@ -1,0 +1,118 @@
+// The cell grid's contract (neighbour_grid.hpp): every particle with an image within `radius` of
+// a box is in a visited range, with that image's shift; against a brute-force scan, on uniform
+// and clustered particles, open, periodic and mixed boxes, points and boxes.
+#include <doctest/doctest.h>
+
+#include <array>
+#include <cmath>
+#include <random>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include "sphcore/neighbour_grid.hpp"
+
+namespace {
+
+using Points3 = sphcore::PointsMatrix<double, 3>;
+
+Points3 particles(int n, bool clustered, const std::array<double, 3>& length, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> g(0.0, 0.03);
+  Points3 x(n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) {
+      double v = clustered && i % 4 ? 0.3 + (i % 3) * 0.2 + g(rng) : u(rng);
+      v = v - std::floor(v);
+      x(i, a) = v * (length[a] > 0 ? length[a] : 1.0);
+      if (length[a] > 0 && x(i, a) >= length[a]) x(i, a) = 0.0;
+    }
+  return x;
+}
+
+// Squared distance from the box [lo, hi] to the point p.
+double box_distance2(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const Eigen::Vector3d& p) {
+  double d2 = 0;
+  for (int a = 0; a < 3; ++a) {
+    const double d = p[a] < lo[a] ? lo[a] - p[a] : (p[a] > hi[a] ? p[a] - hi[a] : 0.0);
+    d2 += d * d;
+  }
+  return d2;
+}
+
+void check_contract(const Points3& x, const std::array<double, 3>& length, double cell, std::mt19937_64& rng) {
+  sphcore::PeriodicBox<3> box;
+  box.length = length;
+  const sphcore::CellGrid<3> grid(x, cell, box, 4 * x.rows() + 64);
+  std::uniform_real_distribution<double> u(-0.2, 1.2);
+  std::uniform_real_distribution<double> size(0.0, 0.1);
+  for (int trial = 0; trial < 200; ++trial) {
+    Eigen::Vector3d lo, hi;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = length[a] > 0 ? u(rng) * length[a] : u(rng);
+      hi[a] = lo[a] + (trial % 2 ? size(rng) : 0.0);
+    }
+    const double radius = 0.02 + 0.2 * (trial % 7) / 7.0;
+    // (original index, shift) of every visited particle image.
+    std::set<std::pair<long, std::array<long, 3>>> visited;
+    auto record = [&](sphcore::Index begin, sphcore::Index end, const Eigen::Vector3d& shift) {
+      for (sphcore::Index s = begin; s < end; ++s) {
+        std::array<long, 3> k{};
+        for (int a = 0; a < 3; ++a) k[a] = length[a] > 0 ? std::lround(shift[a] / length[a]) : 0;
+        CHECK(visited.insert({long(grid.order()[s]), k}).second);  // no image twice
+      }
+    };
+    grid.for_each_candidate_range(lo, hi, radius, record);
+    for (long i = 0; i < long(x.rows()); ++i)
+      for (int kx = -2; kx <= 2; ++kx)
+        for (int ky = -2; ky <= 2; ++ky)
+          for (int kz = -2; kz <= 2; ++kz) {
+            const std::array<long, 3> k{kx, ky, kz};
+            Eigen::Vector3d p = x.row(i).transpose();
+            bool allowed = true;
+            for (int a = 0; a < 3; ++a) {
+              if (length[a] > 0) p[a] += k[a] * length[a];
+              else allowed = allowed && k[a] == 0;
+            }
+            if (!allowed) continue;
+            if (box_distance2(lo, hi, p) <= radius * radius * (1 - 1e-9)) CHECK(visited.count({i, k}) == 1);
+          }
+    // The near walk, where it applies, visits the same particles (without periodic axes).
+    std::set<long> near, general;
+    for (const auto& entry : visited) general.insert(entry.first);
+    const bool applied = grid.for_each_range_near(lo, hi, radius, [&](sphcore::Index b, sphcore::Index e, const auto&) {
+      for (sphcore::Index s = b; s < e; ++s) near.insert(long(grid.order()[s]));
+    });
+    if (applied)
+      for (long i = 0; i < long(x.rows()); ++i)
+        if (box_distance2(lo, hi, x.row(i).transpose()) <= radius * radius * (1 - 1e-9)) CHECK(near.count(i) == 1);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("cell grid: every particle in reach is visited once per image") {
+  std::mt19937_64 rng(20261215);
+  const std::array<std::array<double, 3>, 4> boxes{{{0, 0, 0}, {1, 1, 1}, {1, 0, 0.8}, {0, 2, 0}}};
+  for (const auto& length : boxes)
+    for (bool clustered : {false, true})
+      for (double cell : {0.01, 0.05, 0.3}) {
+        CAPTURE(clustered);
+        CAPTURE(cell);
+        const Points3 x = particles(300, clustered, length, rng);
+        check_contract(x, length, cell, rng);
+      }
+}
+
+TEST_CASE("cell grid: empty and single-particle sets") {
+  std::mt19937_64 rng(1);
+  sphcore::PeriodicBox<3> box;
+  const Points3 none(0, 3);
+  const sphcore::CellGrid<3> empty(none, 0.1, box, 64);
+  int calls = 0;
+  empty.for_each_candidate_range(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), 1.0,
+                                 [&](sphcore::Index, sphcore::Index, const Eigen::Vector3d&) { ++calls; });
+  CHECK(calls == 0);
+  const Points3 one = particles(1, false, {0, 0, 0}, rng);
+  check_contract(one, {0, 0, 0}, 0.1, rng);
+}
