@@ -38,10 +38,23 @@ target_include_directories(sphcore INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_S
 target_compile_features(sphcore INTERFACE cxx_std_17)
 target_link_libraries(sphcore INTERFACE Eigen3::Eigen)
 
+# sphcore::openmp: the same headers with OpenMP threads (without it NeighbourSum runs on one
+# thread, whatever `threads` asks) and the flags that let the pair loops vectorise without
+# changing any computed value.
+find_package(OpenMP COMPONENTS CXX)
+add_library(sphcore_openmp INTERFACE)
+add_library(sphcore::openmp ALIAS sphcore_openmp)
+set_target_properties(sphcore_openmp PROPERTIES EXPORT_NAME openmp)
+target_link_libraries(sphcore_openmp INTERFACE sphcore)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(sphcore_openmp INTERFACE OpenMP::OpenMP_CXX)
+endif()
+target_compile_options(sphcore_openmp INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-fno-math-errno -fno-trapping-math>)
+
 if(SPHCORE_INSTALL)
   include(CMakePackageConfigHelpers)
   install(DIRECTORY cpp/include/sphcore DESTINATION ${SPHCORE_INSTALL_INCLUDEDIR})
-  install(TARGETS sphcore EXPORT sphcoreTargets INCLUDES DESTINATION ${SPHCORE_INSTALL_INCLUDEDIR})
+  install(TARGETS sphcore sphcore_openmp EXPORT sphcoreTargets INCLUDES DESTINATION ${SPHCORE_INSTALL_INCLUDEDIR})
   install(EXPORT sphcoreTargets NAMESPACE sphcore:: DESTINATION ${SPHCORE_INSTALL_CMAKEDIR})
   configure_package_config_file(cmake/sphcoreConfig.cmake.in "${CMAKE_CURRENT_BINARY_DIR}/sphcoreConfig.cmake"
                                 INSTALL_DESTINATION ${SPHCORE_INSTALL_CMAKEDIR})

@@ -5,4 +5,6 @@ project(sphcore_consumer LANGUAGES CXX)
 find_package(sphcore 0.1 CONFIG REQUIRED)
 
 add_executable(consumer main.cpp)
-target_link_libraries(consumer PRIVATE sphcore::sphcore)
+# sphcore::openmp: the headers with OpenMP threads and -fno-math-errno -fno-trapping-math;
+# sphcore::sphcore alone gives the same results on one thread.
+target_link_libraries(consumer PRIVATE sphcore::openmp)
