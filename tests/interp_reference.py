@@ -142,7 +142,7 @@ def summation(
             ) / s0[i]
             singular = np.linalg.svd(G, compute_uv=False)
             if singular[-1] > RANK_TOLERANCE * size:
-                condition[i] = singular[0] / singular[-1]
+                condition[i] = max(singular[0], 1.0) / singular[-1]  # relative to the identity
             if condition[i] <= max_condition:
                 out_grads[i] = np.linalg.solve(G, shepard_grads[i].T).T
         else:

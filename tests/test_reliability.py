@@ -73,6 +73,21 @@ def test_fewer_than_d_plus_1_neighbours_are_singular(dim, correction):
         np.testing.assert_array_equal(g, shepard)
 
 
+def test_bonet_lok_with_one_heavy_neighbour_among_faint_ones_falls_back():
+    """Two neighbours whose weights differ by 1e-22 (a steep kernel): G, the Jacobian of their
+    weighted centroid, is ~1e-22 and the corrected gradient would be rounding noise over it (it
+    came out 1.4e5 where the field varies by 1e-6)."""
+    x = np.array([[0.63696169], [0.26978671], [0.04097352], [0.01652764]])
+    values = np.array([-0.54425897, -0.54425974, -0.54425905, -0.54425939])
+    volumes = np.array([8.93108023e16, 6.99586896e16, 7.77256349e16, 6.59753087e16])
+    steep = sphcore.kernel("exponential", alpha=0.125, squared=True)
+    g, diag = sphcore.gradient(x, values, 0.1286001568329577, [[0.38367755]], volumes=volumes, kernel=steep,
+                               correction="bonet_lok", diagnostics=True)
+    assert diag.neighbours[0] == 2
+    assert diag.condition[0] > 1e10
+    assert abs(g[0, 0]) < 1e-3
+
+
 @pytest.mark.parametrize("correction", ["bonet_lok", "linear"])
 def test_neighbours_at_one_point_are_singular(correction):
     x = np.full((6, 2), 0.4)

@@ -27,7 +27,9 @@
 // kRankTolerance times the size of the sum that forms G (sum V_j (|g_j| + W_j |s1| / s0) |e_j| / s0),
 // the linear covariance's smallest eigenvalue below kRankTolerance times its trace. Where the matrix
 // is singular or its condition number exceeds `max_condition`, the Shepard value and gradient are
-// returned instead. The condition numbers: Bonet-Lok's is the 2-norm condition of G; the linear
+// returned instead. The condition numbers: Bonet-Lok's is max(1, sigma_max) / sigma_min of G (G is
+// the Jacobian of the neighbours' kernel-weighted centroid with respect to y, the identity where
+// they sample the kernel well, so its condition is taken relative to the identity); the linear
 // correction's is that of the centred moment matrix [[1, 0], [0, C / s^2]], lengths scaled by the
 // kernel-weighted RMS distance s from y (s^2 = trace(C) + |c|^2), which is s^2 / lambda_min(C):
 // independent of units, and large both for flat neighbourhoods and for points far outside them.

@@ -2168,7 +2168,11 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           }
         } else {  // Bonet-Lok
           const Vector<double, D> sv = singular_values<D>(c.bonet_lok);
-          if (c.bonet_lok.allFinite() && sv(D - 1) > kRankTolerance * c.bonet_lok_size) condition = sv(0) / sv(D - 1);
+          // G is the Jacobian of the neighbours' weighted centroid with respect to y: the identity
+          // where they sample the kernel well. Its condition is taken relative to the identity, so a
+          // centroid that hardly moves (one heavy neighbour) counts as ill-conditioned in 1 D too.
+          if (c.bonet_lok.allFinite() && sv(D - 1) > kRankTolerance * c.bonet_lok_size)
+            condition = std::max(sv(0), 1.0) / sv(D - 1);
           use_shepard = !(condition <= req.max_condition);
           if (!use_shepard) {
             const Eigen::PartialPivLU<Eigen::Matrix<double, D, D>> solver(c.bonet_lok);
