@@ -9,9 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sphcore import kernel, kernel_names
 from sphcore.analysis import (
+    KERNEL_COLOURS,
     derivative_figure,
     heaviside_figure,
+    kernel_colour,
     paper_figures,
     weight_function_figure,
 )
@@ -63,7 +66,7 @@ def test_four_figures_are_written(figures: list) -> None:
 def test_figures_are_non_trivial_images(figures: list) -> None:
     _check_image(figures[0].path, 800, 300)
     for figure in figures[1:]:
-        _check_image(figure.path, 1200, 800)  # 2 x 2 panels
+        _check_image(figure.path, 1000, 800)  # 2 x 2 panels
 
 
 def test_captions_say_what_is_drawn(figures: list) -> None:
@@ -119,3 +122,57 @@ def test_bad_arguments(tmp_path: Path) -> None:
 def test_importing_the_analysis_does_not_import_matplotlib() -> None:
     code = "import sys, sphcore, sphcore.analysis; sys.exit('matplotlib' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
+
+
+def test_each_kernel_has_its_own_colour() -> None:
+    kernels = [kernel(name) for name in kernel_names()] + [kernel("lorentzian", eps=0.01)]
+    colours = [kernel_colour(k) for k in kernels]
+    assert len(set(colours)) == len(colours)
+    assert kernel_colour("m6") == KERNEL_COLOURS["m6"] == kernel_colour(kernel("m6"))
+    assert kernel_colour(kernel("lorentzian", eps=0.1)) == kernel_colour("lorentzian")  # eps = 0.1 by default
+    assert kernel_colour(kernel("lorentzian", eps=0.05)) not in KERNEL_COLOURS.values()
+
+
+def _drawn(monkeypatch: pytest.MonkeyPatch, draw: object) -> list:
+    from matplotlib.figure import Figure
+
+    drawn: list = []
+    save = Figure.savefig
+
+    def keep(self: Figure, *args: object, **kwargs: object) -> None:
+        drawn.append(self)
+        save(self, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", keep)
+    draw()  # type: ignore[operator]
+    return drawn
+
+
+def test_notes_and_legends_stay_off_the_curves(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (figure,) = _drawn(monkeypatch, lambda: derivative_figure(tmp_path, 2))
+    renderer = figure.canvas.get_renderer()
+    panels = [ax for ax in figure.axes if ax.get_visible()]
+    assert len(panels) == 4
+    for ax in panels:
+        assert not ax.texts  # no notes drawn inside the axes
+        legend = ax.get_legend().get_window_extent(renderer)
+        for other in panels:
+            assert not legend.overlaps(other.get_window_extent(renderer))
+    notes = [t.get_text() for t in panels[0].get_legend().get_texts() if "off scale" in t.get_text()]
+    assert len(notes) == 2 and "peak" in notes[0]  # both W_eps peaks leave the linear panel
+
+
+def test_mathtext_names(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (figure,) = _drawn(monkeypatch, lambda: weight_function_figure(tmp_path))
+    legends = [ax.get_legend() for ax in figure.axes if ax.get_legend()]
+    text = " ".join(t.get_text() for legend in legends for t in legend.get_texts())
+    text += " ".join(ax.get_title() for ax in figure.axes)
+    assert r"$W_\varepsilon$" in text and r"$C^\infty$" in text
+    assert "W_ε" not in text and "C^∞" not in text
+
+
+def test_heaviside_ticks_are_few_and_short(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (figure,) = _drawn(monkeypatch, lambda: heaviside_figure(tmp_path))
+    for ax in figure.axes:
+        labels = [t.get_text() for t in ax.get_xticklabels()]
+        assert labels == ["\u22121", "\u22120.5", "0", "0.5", "1"], labels

@@ -4,11 +4,14 @@ claims (:mod:`sphcore.analysis.study`; :mod:`sphcore.analysis.convergence` needs
 from __future__ import annotations
 
 from .figures import (
+    KERNEL_COLOURS,
     PAPER_KERNELS,
     STANDARD_KERNELS,
     FigureFile,
+    colour_key,
     derivative_figure,
     heaviside_figure,
+    kernel_colour,
     paper_figures,
     weight_function_figure,
 )
@@ -30,6 +33,7 @@ from .table import kernel_table, kernel_table_rows
 
 __all__ = [
     "DEFAULT_EPS_VALUES",
+    "KERNEL_COLOURS",
     "PAPER_KERNELS",
     "STANDARD_KERNELS",
     "FigureFile",
@@ -38,11 +42,13 @@ __all__ = [
     "KernelProperties",
     "PrefactorRow",
     "Smoothness",
+    "colour_key",
     "derivative_figure",
     "fourier_sign",
     "fourier_transform",
     "heaviside_figure",
     "jumps",
+    "kernel_colour",
     "kernel_label",
     "kernel_properties",
     "kernel_table",

@@ -33,11 +33,14 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 __all__ = [
+    "KERNEL_COLOURS",
     "PAPER_KERNELS",
     "STANDARD_KERNELS",
     "FigureFile",
+    "colour_key",
     "derivative_figure",
     "heaviside_figure",
+    "kernel_colour",
     "paper_figures",
     "weight_function_figure",
 ]
@@ -69,8 +72,60 @@ _PAPER_NAMES = {
     "exponential": "W3",
     "lorentzian": "W_ε",
 }
-_DPI = 120
+_DPI = 100  # figures are drawn at the report page's width (about 1100 px), text at 9-10 pt
 _ORDER_NAMES = ("W", "dW/dx", "d²W/dx²")
+
+#: One colour per kernel, the same in every panel and figure of the report (Figs. 2-4 and the
+#: convergence plots). W_eps is keyed by its eps; the C-infinity variant is black.
+KERNEL_COLOURS: dict[str, str] = {
+    "cubic_spline_liu": "#1f77b4",
+    "quartic_spline_efg": "#ff7f0e",
+    "exponential": "#2ca02c",
+    "lorentzian(eps=0.1)": "#d62728",
+    "lorentzian(eps=0.01)": "#7f0010",
+    "lorentzian_smooth(eps=0.1)": "black",
+    "m4": "#9467bd",
+    "m5": "#8c564b",
+    "m6": "#e377c2",
+    "wendland_c2": "#17becf",
+    "wendland_c4": "#bcbd22",
+    "wendland_c6": "#393b79",
+    "gaussian": "#7f7f7f",
+}
+# For kernels (or eps) the table does not name: colours none of the named kernels uses.
+_SPARE_COLOURS = ("#843c39", "#637939", "#7b4173", "#3182bd", "#e6550d", "#31a354", "#756bb1", "#636363")
+
+
+def colour_key(k: Kernel) -> str:
+    """The key of :data:`KERNEL_COLOURS` for a kernel: its name, with eps for W_eps and its variant
+    (other parameters keep the kernel's colour)."""
+    if "eps" in k.params and k.name.startswith("lorentzian"):
+        return f"{k.name}(eps={k.params['eps']:g})"
+    return k.name
+
+
+def kernel_colour(k: Kernel | str) -> str:
+    """The kernel's colour in every figure of the report (deterministic for unnamed kernels too)."""
+    key = colour_key(kernel(k) if isinstance(k, str) else k)
+    if key in KERNEL_COLOURS:
+        return KERNEL_COLOURS[key]
+    return _SPARE_COLOURS[sum(key.encode()) % len(_SPARE_COLOURS)]
+
+
+def _number(value: float) -> str:
+    """Three significant digits, as mathtext ``a x 10^b`` beyond 10^4 ("85", "8.01 x 10^4")."""
+    if abs(value) < 1e4:
+        return f"{value:.3g}"
+    exponent = math.floor(math.log10(abs(value)))
+    return rf"${value / 10**exponent:.3g}\times10^{{{exponent}}}$"
+
+
+def _plain_formatter() -> Any:
+    """Tick labels as "%g" ("0.5", "−1", "0.02", with a true minus sign): short, and without a
+    shared offset or exponent."""
+    from matplotlib.ticker import FuncFormatter
+
+    return FuncFormatter(lambda value, _: f"{value:g}".replace("-", "\u2212"))
 
 
 @dataclass(frozen=True)
@@ -119,12 +174,16 @@ def heaviside_figure(folder: str | Path, eps_values: Sequence[float] = (0.01, 0.
     x = np.union1d(np.linspace(-1.0, 1.0, 2001), np.linspace(-0.05, 0.05, 1001))
     for index, (ax, eps) in enumerate(zip(axes, eps_values)):
         ax.plot([-1.0, 0.0, 0.0, 1.0], [0.0, 0.0, 1.0, 1.0], color="0.35", lw=1.2, ls="--", label="H(x)")
-        ax.plot(x, np.arctan(x / eps) / math.pi + 0.5, color="C0", lw=2.0, label=f"H_ε(x), ε = {eps:g}")
+        label = rf"$H_\varepsilon(x)$, $\varepsilon$ = {eps:g}"
+        ax.plot(x, np.arctan(x / eps) / math.pi + 0.5, color="C0", lw=2.0, label=label)
         ax.set_xlim(-1.0, 1.0)
         ax.set_ylim(-0.05, 1.05)
+        # Five ticks labelled "-1", "-0.5", ...: the default eight two-decimal labels run together.
+        ax.set_xticks([-1.0, -0.5, 0.0, 0.5, 1.0])
+        ax.xaxis.set_major_formatter(_plain_formatter())
         ax.set_xlabel("x (units of d_W)")
         ax.set_ylabel("H(x)")
-        ax.set_title(f"({chr(ord('a') + index)}) ε = {eps:g}")
+        ax.set_title(rf"({chr(ord('a') + index)}) $\varepsilon$ = {eps:g}")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left", fontsize=8)
     path = _save(figure, folder, "fig1_heaviside.png")
@@ -138,14 +197,19 @@ def heaviside_figure(folder: str | Path, eps_values: Sequence[float] = (0.01, 0.
 
 
 # -- Figs. 2-4 ------------------------------------------------------------------------------------
-def _label(k: Kernel) -> str:
+def _label(k: Kernel, math: bool = False) -> str:
+    """The kernel's name in a caption (Unicode), or with ``math`` in a plot (matplotlib mathtext)."""
+    eps, alpha = (r"$\varepsilon$", r"$\alpha$") if math else ("ε", "α")
     short = _PAPER_NAMES.get(k.name)
     if short is None:
+        if math and k.name == "lorentzian_smooth":
+            return rf"lorentzian_smooth ($C^\infty$ $W_\varepsilon$), {eps} = {k.params['eps']:g}"
         return kernel_label(k)
     if k.name == "lorentzian":
-        return f"W_ε, ε = {k.params['eps']:g}"
+        name = r"$W_\varepsilon$" if math else "W_ε"
+        return f"{name}, {eps} = {k.params['eps']:g}"
     if k.name == "exponential":
-        return f"W3 (α = {k.params['alpha']:g}{', squared' if k.params['squared'] else ''})"
+        return f"W3 ({alpha} = {k.params['alpha']:g}{', squared' if k.params['squared'] else ''})"
     return f"{short} ({k.name})"
 
 
@@ -203,35 +267,24 @@ def _jumps_at_edge(k: Kernel, order: int, dim: int) -> bool:
 
 def _linear_panel(ax: Axes, ks: list[Kernel], order: int, dim: int, colours: list[str], title: str) -> None:
     """The kernels along a line through the centre, on a linear y axis fitted to the ordinary ones;
-    a curve that leaves it is labelled with its peak."""
+    a curve that leaves it says so, with its peak, in the legend (not on the plot, where it would
+    cover the curves)."""
     x_max = 1.2 * max(k.radius for k in ks)
-    curves = []
-    for k, colour in zip(ks, colours):
-        pieces = _segments(k, x_max, order, dim)
-        for i, (x, y) in enumerate(pieces):
-            ax.plot(x, y, color=colour, lw=1.6, label=_label(k) if i == 0 else None)
-        curves.append(np.concatenate([y for _, y in pieces]))
+    pieces_of = [_segments(k, x_max, order, dim) for k in ks]
+    curves = [np.concatenate([y for _, y in pieces]) for pieces in pieces_of]
     peak = _ordinary_peak(curves)
+    for k, colour, pieces, curve in zip(ks, colours, pieces_of, curves):
+        label = _label(k, math=True)
+        biggest = float(np.max(np.abs(curve)))
+        if biggest > 4.0 * peak:
+            label += f"\n  (peak |{_ORDER_NAMES[order]}| = {_number(biggest)}, off scale)"
+        for i, (x, y) in enumerate(pieces):
+            ax.plot(x, y, color=colour, lw=1.6, label=label if i == 0 else None, gid=colour_key(k))
     lows = [float(np.min(c)) for c in curves if float(np.max(np.abs(c))) <= 4.0 * peak]
     high = max(float(np.max(c)) for c in curves if float(np.max(np.abs(c))) <= 4.0 * peak)
     low = min(min(lows), 0.0)
     pad = 0.06 * (high - low)
     ax.set_ylim(low - pad if order else -0.03 * high, high + 3.0 * pad)
-    row = 0
-    for k, colour, curve in zip(ks, colours, curves):
-        biggest = float(np.max(np.abs(curve)))
-        if biggest > 4.0 * peak:
-            ax.annotate(
-                f"{_label(k)}: peak |{_ORDER_NAMES[order]}| = {biggest:.3g}, off scale",
-                xy=(0.99, 0.97 - 0.06 * row),
-                xycoords="axes fraction",
-                ha="right",
-                va="top",
-                fontsize=7,
-                color=colour,
-                bbox={"fc": "white", "ec": "none", "alpha": 0.85, "pad": 1.0},
-            )
-            row += 1
     ax.set_xlim(-x_max, x_max)
     ax.axhline(0.0, color="0.6", lw=0.6)
     for radius in sorted({k.radius for k in ks}):
@@ -241,7 +294,13 @@ def _linear_panel(ax: Axes, ks: list[Kernel], order: int, dim: int, colours: lis
     ax.set_ylabel(f"{_ORDER_NAMES[order]}  (h = 1)")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.25)
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
+    _outside_legend(ax)
+
+
+def _outside_legend(ax: Axes) -> None:
+    """The panel's legend under its x label, in two columns, clear of the curves."""
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.15), borderaxespad=0.0, fontsize=9, ncol=2,
+              frameon=False, handlelength=1.6, columnspacing=1.2)
 
 
 _RADIAL_NAMES = ("|W|", "|dW/dr|", "|d²W/dr²|")
@@ -255,7 +314,7 @@ def _loglog_panel(ax: Axes, ks: list[Kernel], order: int, dim: int, colours: lis
         r = np.union1d(np.geomspace(1e-3, k.radius, 1500), [k.radius])
         y = np.abs(_radial(k, r, order, dim))
         y = np.where(y > 0, y, np.nan)
-        ax.plot(r, y, color=colour, lw=1.6, label=_label(k))
+        ax.plot(r, y, color=colour, lw=1.6, label=_label(k, math=True), gid=colour_key(k))
         tops.append(float(np.nanmax(y)))
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -264,15 +323,15 @@ def _loglog_panel(ax: Axes, ks: list[Kernel], order: int, dim: int, colours: lis
     for k, colour in zip(ks, colours):
         edge = abs(_edge_value(k, order, dim))
         if _jumps_at_edge(k, order, dim) and edge > bottom:
-            ax.plot([k.radius], [edge], "o", color=colour, ms=4)
-            ax.plot([k.radius, k.radius], [edge, bottom], color=colour, lw=0.9, ls="--")
+            ax.plot([k.radius], [edge], "o", color=colour, ms=4, gid=colour_key(k))
+            ax.plot([k.radius, k.radius], [edge, bottom], color=colour, lw=0.9, ls="--", gid=colour_key(k))
     ax.set_ylim(bottom, 3.0 * max(tops))
     ax.set_xlim(1e-3, 1.25 * max(k.radius for k in ks))
     ax.set_xlabel("r / h (log scale)")
     ax.set_ylabel(f"{_RADIAL_NAMES[order]}  (h = 1, log scale)")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.25, which="both")
-    ax.legend(loc="lower left", fontsize=7, framealpha=0.9)
+    _outside_legend(ax)
 
 
 def _edge_panel(ax: Axes, ks: list[Kernel], order: int, dim: int, colours: list[str], title: str) -> None:
@@ -283,15 +342,16 @@ def _edge_panel(ax: Axes, ks: list[Kernel], order: int, dim: int, colours: list[
     extent, lowest, highest = 0.0, 0.0, 0.0
     for k, colour in zip(ks, colours):
         edge = _edge_value(k, order, dim) if _jumps_at_edge(k, order, dim) else 0.0
-        label: str | None = f"{_label(k)}: jumps by {-edge:.3g}" if edge != 0.0 else f"{_label(k)}: no jump"
+        name = _label(k, math=True)
+        label: str | None = f"{name}: jumps by {-edge:.3g}" if edge != 0.0 else f"{name}: no jump"
         for x, y in _segments(k, hi_x, order, dim):
             keep = (x >= lo_x) & (x <= hi_x)
             if keep.any():
-                ax.plot(x[keep], y[keep], color=colour, lw=1.6, label=label)
+                ax.plot(x[keep], y[keep], color=colour, lw=1.6, label=label, gid=colour_key(k))
                 label = None
         if edge != 0.0:
-            ax.plot([k.radius], [edge], "o", color=colour, ms=5)
-            ax.plot([k.radius], [0.0], "o", mfc="white", color=colour, ms=5)
+            ax.plot([k.radius], [edge], "o", color=colour, ms=5, gid=colour_key(k))
+            ax.plot([k.radius], [0.0], "o", mfc="white", color=colour, ms=5, gid=colour_key(k))
         extent, lowest, highest = max(extent, abs(edge)), min(lowest, edge), max(highest, edge)
     extent = extent if extent > 0 else 1.0
     ax.set_xlim(lo_x, hi_x)
@@ -302,7 +362,7 @@ def _edge_panel(ax: Axes, ks: list[Kernel], order: int, dim: int, colours: list[
     ax.set_ylabel(f"{_ORDER_NAMES[order]}  (h = 1)")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.25)
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+    _outside_legend(ax)
 
 
 def _kernel_figure(
@@ -313,12 +373,6 @@ def _kernel_figure(
     paper, standard = _choose_kernels(kernels)
     if not paper and not standard:
         raise ValueError("`kernels` must name at least one kernel")
-    # One colour per kernel across the panels; the C-infinity variant, which also shows on the edge
-    # panel beside the paper's kernels, is black.
-    colour_of = {k: f"C{i % 10}" for i, k in enumerate(paper)}
-    others = [k for k in standard if k.name != "lorentzian_smooth"]
-    colour_of.update({k: f"C{i % 10}" for i, k in enumerate(others)})
-    colour_of.update({k: "black" for k in standard if k.name == "lorentzian_smooth"})
     jumping = [k for k in paper + standard if _jumps_at_edge(k, order, dim)]
     smooth_variant = [k for k in standard if k.name == "lorentzian_smooth"]
     edge_set = (paper or jumping) + [k for k in smooth_variant if k not in jumping]
@@ -328,20 +382,22 @@ def _kernel_figure(
         panels.append((_linear_panel, paper, "the paper's weight functions"))
     if standard:
         others_title = (
-            "the C^∞ variant of W_ε and the standard kernels" if smooth_variant else "standard kernels"
+            r"the $C^\infty$ variant of $W_\varepsilon$ and the standard kernels" if smooth_variant
+            else "standard kernels"
         )
         panels.append((_linear_panel, standard, others_title))
     if paper or smooth_variant:
         panels.append(
-            (_loglog_panel, paper + smooth_variant, "log–log: the peaks of W_ε and its C^∞ variant")
+            (_loglog_panel, paper + smooth_variant,
+             r"log–log: the peaks of $W_\varepsilon$ and its $C^\infty$ variant")
         )
     if jumping:
         panels.append((_edge_panel, edge_set, "zoom on the support edge: who jumps there"))
     rows, cols = (1, len(panels)) if len(panels) <= 2 else (2, 2)
-    figure = _new_figure(6.4 * cols, 4.4 * rows)
+    figure = _new_figure(5.5 * cols if cols > 1 else 6.4, 5.2 * rows)
     grid = figure.subplots(rows, cols, squeeze=False).ravel()
     for ax, (draw, ks, title) in zip(grid, panels):
-        draw(ax, ks, order, dim, [colour_of[k] for k in ks], f"({next(letters)}) {title}")
+        draw(ax, ks, order, dim, [kernel_colour(k) for k in ks], f"({next(letters)}) {title}")
     for ax in grid[len(panels) :]:
         ax.set_visible(False)
     key, what = (
