@@ -19,11 +19,35 @@ from sphcore.analysis.study import StudyOptions, run_study, write_report
 pytest.importorskip("matplotlib")
 
 
+# The lines of every figure the report saves: (file name, kernel key, colour, line style, x ticks in view).
+_LINES: list[tuple[str, str, str, str]] = []
+_XTICKS: dict[str, list[int]] = {}
+
+
 @pytest.fixture(scope="module")
 def report(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+    from matplotlib import colors
+    from matplotlib.figure import Figure
+
     out = tmp_path_factory.mktemp("report")
     result = run_study(StudyOptions(quick=True), progress=False)
-    write_report(result, out, progress=False)
+    save = Figure.savefig
+
+    def recording_savefig(self: Any, fname: Any, *args: Any, **kwargs: Any) -> Any:
+        name = Path(fname).name
+        for ax in self.axes:
+            for line in ax.get_lines():
+                if line.get_gid():
+                    colour = colors.to_hex(line.get_color())
+                    _LINES.append((name, line.get_gid(), colour, line.get_linestyle()))
+            if name.startswith(("convergence", "eps_schedules")):
+                low, high = sorted(ax.get_xlim())
+                _XTICKS.setdefault(name, []).append(sum(low <= t <= high for t in ax.get_xticks()))
+        return save(self, fname, *args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Figure, "savefig", recording_savefig)
+        write_report(result, out, progress=False)
     return out, json.loads((out / "results.json").read_text())
 
 
@@ -157,3 +181,47 @@ def test_cli_rejects_bad_dims(capsys: pytest.CaptureFixture[str]) -> None:
         main(["report", "--dims", "1,5"])
     assert "--dims takes" in capsys.readouterr().err
     assert sphcore.kernel("m4").radius == 2.0
+
+
+def test_every_kernel_has_one_colour_across_the_figures(report: tuple[Path, dict[str, Any]]) -> None:
+    kernel_lines = [line for line in _LINES if not line[1].startswith("eps ")]
+    files = {name for name, *_ in kernel_lines}
+    assert {"fig2_weight_functions.png", "convergence_1d_value.png", "convergence_2d_gradient.png"} <= files
+    colour_of: dict[str, set[str]] = {}
+    for _, key, colour, _ in kernel_lines:
+        colour_of.setdefault(key, set()).add(colour)
+    assert {"m4", "m6", "exponential", "lorentzian(eps=0.1)", "lorentzian(eps=0.01)"} <= set(colour_of)
+    for key, seen in colour_of.items():
+        assert len(seen) == 1, (key, seen)
+    by_colour = [next(iter(seen)) for seen in colour_of.values()]
+    assert len(set(by_colour)) == len(by_colour)  # and no two kernels share one
+
+
+def test_identical_kernels_are_told_apart(report: tuple[Path, dict[str, Any]]) -> None:
+    _, data = report
+    styles = {(name, key): style for name, key, _, style in _LINES}
+    # M4 is Liu's cubic spline; in 1D Wendland C2 is the quartic spline of the EFG method.
+    assert styles[("convergence_1d_value.png", "m4")] == "--"
+    assert styles[("convergence_1d_value.png", "cubic_spline_liu")] == "-"
+    assert styles[("convergence_1d_value.png", "wendland_c2")] == "--"
+    assert styles[("convergence_2d_value.png", "wendland_c2")] == "-"
+    captions = {f["file"]: f["caption"] for f in data["figures"]}
+    caption = captions["convergence_1d_value.png"]
+    assert "cubic_spline_liu and m4 are the same kernel in 1D" in caption
+    assert "quartic_spline_efg and wendland_c2 are the same kernel in 1D" in caption
+    assert "quartic_spline_efg" not in captions["convergence_2d_value.png"]
+
+
+def test_convergence_axes_label_three_or_more_h_ticks(report: tuple[Path, dict[str, Any]]) -> None:
+    assert len(_XTICKS) >= 6
+    for name, counts in _XTICKS.items():
+        assert min(counts) >= 3, (name, counts)
+
+
+def test_log_ticks() -> None:
+    from sphcore.analysis.study import log_ticks
+
+    assert log_ticks(1e-3, 1.0) == [1e-3, 1e-2, 1e-1, 1.0]
+    for low, high in ((0.011, 0.06), (0.03, 0.05), (0.0012, 0.0031), (0.5, 4.0)):
+        ticks = log_ticks(low, high)
+        assert len(ticks) >= 3 and all(low <= t <= high for t in ticks), (low, high, ticks)

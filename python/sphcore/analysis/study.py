@@ -431,53 +431,146 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
 
 
 # -- writing --------------------------------------------------------------------------------------
-_METHOD_STYLE = {"plain": "-", "shepard": "--", "bonet_lok": "--", "linear": ":"}
+# The eps schedules of W_eps: W_eps's colour, told apart by line style and marker.
+_SCHEDULE_STYLES = {
+    "eps fixed": ("-", "o"),
+    "eps proportional to h": ("--", "s"),
+    "eps proportional to h^2": (":", "^"),
+}
+
+
+def _mathtext(text: str) -> str:
+    """A title or label in matplotlib mathtext: W_eps, eps_0, eps, h^2 and pi typeset."""
+    for word, typeset in (("W_eps", r"$W_\varepsilon$"), ("eps_0", r"$\varepsilon_0$"), ("eps", r"$\varepsilon$")):
+        text = re.sub(rf"(?<![\w$\\]){word}(?!\w)", typeset.replace("\\", "\\\\"), text)
+    return text.replace("h^2", "h²").replace(" pi ", "π")
+
+
+def same_kernels(names: Sequence[tuple[str, dict[str, Any]]], dim: int) -> dict[str, str]:
+    """Kernels that are one function in ``dim`` dimensions under two names: each later name, keyed
+    to the first (e.g. ``{"m4": "cubic_spline_liu"}``; ``quartic_spline_efg`` is Wendland C2 in 1D)."""
+    out: dict[str, str] = {}
+    seen: list[tuple[str, Any, np.ndarray]] = []
+    r = np.linspace(0.0, 3.0, 601)
+    for name, params in names:
+        k = kernel(name, **params)
+        label = conv.ConvergenceCase(dim, name, dict(params), None, 0.0, "", "").label
+        w = np.asarray(k.W(r, 1.0, dim), dtype=np.float64)
+        for first, radius, values in seen:
+            if radius == k.radius and np.allclose(w, values, rtol=1e-12, atol=1e-14 * float(np.max(w))):
+                out[label] = first
+                break
+        else:
+            seen.append((label, k.radius, w))
+    return out
+
+
+def log_ticks(low: float, high: float) -> list[float]:
+    """Ticks for a log axis from ``low`` to ``high``: at 1, 2 and 5 per decade, or at every
+    mantissa 1-9 when that gives fewer than three, so that a span of less than a decade still
+    carries three or more labelled ticks."""
+    decades = range(math.floor(math.log10(low)), math.ceil(math.log10(high)) + 1)
+    for mantissas in ((1.0,), (1.0, 2.0, 5.0), (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)):
+        ticks = [m * 10.0**e for e in decades for m in mantissas if low <= m * 10.0**e <= high]
+        if len(ticks) >= 3:
+            return ticks
+    return ticks
+
+
+def _log_label(value: float, plain: bool) -> str:
+    """A log-axis tick label: "0.05" with ``plain`` (from 10^-3 to 10^3), else "2×10⁻⁵" in mathtext."""
+    if plain and 1e-3 <= value < 1e3:
+        return f"{value:.2g}"
+    exponent = math.floor(math.log10(value) + 1e-9)
+    mantissa = value / 10.0**exponent
+    if abs(mantissa - 1.0) < 1e-6:
+        return rf"$10^{{{exponent}}}$"
+    return rf"${mantissa:.2g}\times10^{{{exponent}}}$"
 
 
 def _convergence_figure(
     cases: Sequence[conv.ConvergenceCase], dim: int, quantity: str, folder: Path, title: str, key: str,
     group: Callable[[conv.ConvergenceCase], str],
 ) -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure as MplFigure
-    from matplotlib.ticker import NullFormatter
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter, NullLocator
 
-    from .figures import FigureFile
+    from .figures import FigureFile, colour_key, kernel_colour
 
     chosen = [c for c in cases if c.dim == dim and c.quantity == quantity]
     disorders = sorted({c.disorder for c in chosen})
     methods = list(dict.fromkeys(c.method for c in chosen))
-    fig = MplFigure(figsize=(4.1 * len(disorders), 3.2 * len(methods)), dpi=110)
-    axes = fig.subplots(len(methods), len(disorders), squeeze=False, sharex=True, sharey=True)
     labels = list(dict.fromkeys(group(c) for c in chosen))
-    colours = {label: f"C{i % 10}" for i, label in enumerate(labels)}
+    by_schedule = all(label in _SCHEDULE_STYLES for label in labels)
+    first_case = {group(c): c for c in reversed(chosen)}
+    named = [(first_case[g].kernel, first_case[g].params) for g in labels]
+    twins = {} if by_schedule else same_kernels(named, dim)
+
+    def colour(c: conv.ConvergenceCase) -> str:
+        return kernel_colour(kernel(c.kernel, **c.params))
+
+    def style(c: conv.ConvergenceCase) -> dict[str, Any]:
+        if by_schedule:
+            ls, marker = _SCHEDULE_STYLES[group(c)]
+            return {"ls": ls, "marker": marker, "ms": 4.5, "lw": 1.5, "zorder": 2}
+        if group(c) in twins:  # the same kernel as one drawn already: dashed, open markers, on top
+            return {"ls": "--", "marker": "o", "ms": 6, "mfc": "none", "lw": 1.4, "zorder": 3}
+        return {"ls": "-", "marker": "o", "ms": 3.5, "lw": 1.5, "zorder": 2}
+
+    fig = MplFigure(figsize=(11.0, 2.7 * len(methods) + 0.9), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(methods), len(disorders), squeeze=False, sharex=True, sharey=True)
+    every_h = [h for c in chosen for h in c.h]
     for i, method in enumerate(methods):
         for j, disorder in enumerate(disorders):
             ax = axes[i][j]
-            for c in chosen:
-                if c.method == method and c.disorder == disorder:
-                    ax.loglog(c.h, c.l2, marker="o", ms=3, lw=1.3, color=colours[group(c)],
-                              label=f"{group(c)}: p = {c.order_l2:.2f}")
             ref = [c for c in chosen if c.method == method and c.disorder == disorder]
+            for c in ref:
+                gid = group(c) if by_schedule else colour_key(kernel(c.kernel, **c.params))
+                ax.loglog(c.h, c.l2, color=colour(c), gid=gid, **style(c))
             if ref:
                 anchor = np.nanmedian([c.l2[0] for c in ref])
-                ax.loglog(ref[0].h, anchor * (np.array(ref[0].h) / ref[0].h[0]) ** 2, color="0.6", lw=0.8, ls="--",
-                          label="slope 2")
-            ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels of a log axis overlap
-            ax.set_title(f"{method}, disorder {disorder:.0%}", fontsize=9)
-            ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=6, loc="lower right")
+                ax.loglog(ref[0].h, anchor * (np.array(ref[0].h) / ref[0].h[0]) ** 2, color="0.55", lw=0.9,
+                          ls=":", zorder=1)
+            ax.set_title(f"{method}, disorder {disorder:.0%}", fontsize=10)
+            ax.grid(alpha=0.3, which="major")
+            ax.tick_params(labelsize=9)
             if i == len(methods) - 1:
-                ax.set_xlabel("h")
+                ax.set_xlabel("h", fontsize=10)
             if j == 0:
-                ax.set_ylabel(f"L2 error of the {quantity}")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+                ax.set_ylabel(f"L2 error, {quantity}", fontsize=10)
+    # Labelled ticks at 1, 2, 5 (or more) per decade on both axes, so that a span of less than a decade
+    # still reads; no minor ticks, whose labels would overlap.
+    low, high = min(every_h), max(every_h)
+    y_low, y_high = axes[0][0].get_ylim()
+    for ax in axes.ravel():
+        ax.set_xlim(low / 1.15, high * 1.15)
+        ax.set_ylim(y_low, y_high)
+        for axis, ticks, plain in ((ax.xaxis, log_ticks(low / 1.15, high * 1.15), True),
+                                   (ax.yaxis, log_ticks(y_low, y_high), False)):
+            axis.set_major_locator(FixedLocator(ticks))
+            axis.set_major_formatter(FuncFormatter(lambda v, _, plain=plain: _log_label(v, plain)))
+            axis.set_minor_locator(NullLocator())
+            axis.set_minor_formatter(NullFormatter())
+    handles = []
+    for label in labels:
+        c = first_case[label]
+        text = f"{label} (= {twins[label]})" if label in twins else label
+        handles.append(Line2D([], [], color=colour(c), label=_mathtext(text), **style(c)))
+    handles.append(Line2D([], [], color="0.55", lw=0.9, ls=":", label="slope 2 (error ~ h²)"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=9, frameon=False)
+    fig.suptitle(_mathtext(title), fontsize=11)
     path = folder / f"{key}.png"
-    fig.savefig(path)
-    return FigureFile(key, str(path), title)
+    fig.savefig(path, metadata={"Software": None})
+    caption = title + ". Orders fitted to these lines are in the table above."
+    if twins:
+        caption += " " + "; ".join(
+            f"{b} and {a} are the same kernel in {dim}D, so their lines coincide ({a} dashed, open markers)"
+            for a, b in twins.items()
+        ) + "."
+    return FigureFile(key, str(path), caption)
 
 
 def _orders_table(cases: Sequence[conv.ConvergenceCase], dim: int, quantity: str,
