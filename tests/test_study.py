@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -198,7 +199,7 @@ def test_every_kernel_has_one_colour_across_the_figures(report: tuple[Path, dict
 
 
 def test_identical_kernels_are_told_apart(report: tuple[Path, dict[str, Any]]) -> None:
-    _, data = report
+    out, data = report
     styles = {(name, key): style for name, key, _, style in _LINES}
     # M4 is Liu's cubic spline; in 1D Wendland C2 is the quartic spline of the EFG method.
     assert styles[("convergence_1d_value.png", "m4")] == "--"
@@ -210,6 +211,7 @@ def test_identical_kernels_are_told_apart(report: tuple[Path, dict[str, Any]]) -
     assert "cubic_spline_liu and m4 are the same kernel in 1D" in caption
     assert "quartic_spline_efg and wendland_c2 are the same kernel in 1D" in caption
     assert "quartic_spline_efg" not in captions["convergence_2d_value.png"]
+    assert "m4 (the same kernel as cubic_spline_liu in 1D)" in (out / "report.md").read_text()
 
 
 def test_convergence_axes_label_three_or_more_h_ticks(report: tuple[Path, dict[str, Any]]) -> None:
@@ -225,3 +227,15 @@ def test_log_ticks() -> None:
     for low, high in ((0.011, 0.06), (0.03, 0.05), (0.0012, 0.0031), (0.5, 4.0)):
         ticks = log_ticks(low, high)
         assert len(ticks) >= 3 and all(low <= t <= high for t in ticks), (low, high, ticks)
+
+
+def test_convergence_tables_hold_one_number_per_cell(report: tuple[Path, dict[str, Any]]) -> None:
+    out, _ = report
+    markdown = (out / "report.md").read_text()
+    section = markdown[markdown.index("## 4. Convergence"):]
+    rows = [row for row in section.splitlines() if row.startswith("| ") and ("±" in row or "e-0" in row)]
+    assert len(rows) >= 20
+    for row in rows:
+        for cell in row.strip().strip("|").split("|")[1:]:
+            number = r" (-?\d+\.\d\d ± \d+\.\d\d|nan ± nan|\d\.\d+e[+-]\d\d|) "
+            assert re.fullmatch(number, cell), (row, cell)

@@ -28,6 +28,7 @@ class Table:
     header: Sequence[str]
     rows: Sequence[Sequence[str]]
     caption: str = ""
+    collapsed: bool = False  # in the HTML, folded under its caption until clicked
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,7 @@ td.fails { background: #f9dede !important; }
 figure { margin: 1.5em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption, .caption { font-size: 0.9em; color: #444; }
 code { background: #f3f3f3; padding: 0 3px; border-radius: 3px; }
+details > summary { cursor: pointer; font-size: .9em; color: #444; margin: .6em 0; }
 """
 
 _VERDICT_CLASS = {"holds": "holds", "holds partly": "partly", "does not hold": "fails"}
@@ -104,8 +106,9 @@ class Document:
             elif isinstance(block, Paragraph):
                 body.append(f"<p>{_inline_html(block.text)}</p>")
             elif isinstance(block, Table):
-                cells = ["<table>"]
-                if block.caption:
+                summary = _inline_html(block.caption or "table") + " (click to show)"
+                cells = [f"<details><summary>{summary}</summary><table>" if block.collapsed else "<table>"]
+                if block.caption and not block.collapsed:
                     cells.append(f"<caption class='caption'>{_inline_html(block.caption)}</caption>")
                 cells.append("<tr>" + "".join(f"<th>{_inline_html(h)}</th>" for h in block.header) + "</tr>")
                 for row in block.rows:
@@ -115,7 +118,7 @@ class Document:
                         attr = f" class='{css}'" if css else ""
                         tds.append(f"<td{attr}>{_inline_html(str(c))}</td>")
                     cells.append("<tr>" + "".join(tds) + "</tr>")
-                cells.append("</table>")
+                cells.append("</table></details>" if block.collapsed else "</table>")
                 body.append("\n".join(cells))
             else:
                 data = base64.b64encode(block.path.read_bytes()).decode("ascii")

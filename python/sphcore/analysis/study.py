@@ -573,28 +573,40 @@ def _convergence_figure(
     return FigureFile(key, str(path), caption)
 
 
-def _orders_table(cases: Sequence[conv.ConvergenceCase], dim: int, quantity: str,
-                  group: Callable[[conv.ConvergenceCase], str]) -> Table:
+def _orders_tables(cases: Sequence[conv.ConvergenceCase], dim: int, quantity: str,
+                   group: Callable[[conv.ConvergenceCase], str]) -> list[Table]:
+    """Two tables, one number per cell: the fitted order of the L2 error (± its standard error), and
+    the L2 error at the finest resolution (folded in the HTML). The L∞ orders and errors are in
+    results.json."""
     chosen = [c for c in cases if c.dim == dim and c.quantity == quantity]
     methods = list(dict.fromkeys(c.method for c in chosen))
     disorders = sorted({c.disorder for c in chosen})
     header = ["kernel"] + [f"{m}, {d:.0%}" for m in methods for d in disorders]
-    rows = []
+    orders, errors = [], []
     for label in dict.fromkeys(group(c) for c in chosen):
-        row = [label]
+        order_row, error_row = [label], [label]
         for m in methods:
             for d in disorders:
                 match = [c for c in chosen if group(c) == label and c.method == m and c.disorder == d]
-                if match:
-                    c = match[0]
-                    row.append(f"{c.order_l2:.2f}±{c.order_l2_error:.2f} ({c.l2[-1]:.1e}); "
-                               f"L∞ {c.order_linf:.2f}±{c.order_linf_error:.2f} ({c.linf[-1]:.1e})")
-                else:
-                    row.append("")
-        rows.append(row)
-    return Table(header, rows, caption=f"Fitted order p of the L2 error of the {quantity} (error ~ h^p), ± its "
-                                       f"standard error, and the L2 error at the finest resolution; then the same "
-                                       f"for the L∞ error. {dim}D.")
+                order_row.append(f"{match[0].order_l2:.2f} ± {match[0].order_l2_error:.2f}" if match else "")
+                error_row.append(f"{match[0].l2[-1]:.1e}" if match else "")
+        orders.append(order_row)
+        errors.append(error_row)
+    if not all(row[0] in _SCHEDULE_STYLES for row in orders):
+        firsts = {group(c): c for c in reversed(chosen)}
+        twins = same_kernels([(firsts[row[0]].kernel, firsts[row[0]].params) for row in orders], dim)
+        for row in orders + errors:
+            if row[0] in twins:
+                row[0] += f" (the same kernel as {twins[row[0]]} in {dim}D)"
+    what = {"value": "interpolated values", "gradient": "gradients"}[quantity]
+    finest = max((c.resolutions[-1] for c in chosen), default=0)
+    return [
+        Table(header, orders, caption=f"{dim}D, {what}: fitted order p of the L2 error (error ~ h^p) ± "
+                                      "its standard error, per method and disorder. The L∞ orders are in "
+                                      "results.json."),
+        Table(header, errors, caption=f"{dim}D, {what}: L2 error at the finest resolution ({finest} "
+                                      "particles per axis).", collapsed=True),
+    ]
 
 
 def write_report(result: StudyResult, out: str | Path, progress: bool = True) -> dict[str, Path]:
@@ -722,7 +734,7 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
     for dim in options.dims:
         for quantity in ("value", "gradient"):
             doc.add(Heading(f"{dim}D, {quantity}s", 3))
-            doc.add(_orders_table(result.convergence, dim, quantity, lambda c: c.label))
+            doc.add(*_orders_tables(result.convergence, dim, quantity, lambda c: c.label))
             doc.add(Figure(Path(conv_figures[(dim, quantity)].path), conv_figures[(dim, quantity)].title))
     doc.add(Heading("How many neighbours a kernel needs: the partition of unity", 3))
     doc.add(Paragraph(
@@ -746,7 +758,7 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
                           + " in the quick study; the full study adds 3D."))
     for dim in resolved_dims:
         for quantity in ("value", "gradient"):
-            doc.add(_orders_table(result.resolved, dim, quantity, lambda c: c.label))
+            doc.add(*_orders_tables(result.resolved, dim, quantity, lambda c: c.label))
         doc.add(Figure(Path(conv_figures[(dim, "resolved")].path), conv_figures[(dim, "resolved")].title))
     doc.add(Heading("W_eps with eps fixed, proportional to h, and to h^2", 3))
     doc.add(Paragraph(
@@ -757,8 +769,8 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
     ))
     for dim in resolved_dims:
         fixed = [c for c in result.resolved if c.kernel == "lorentzian" and c.dim == dim and c.quantity == "value"]
-        doc.add(_orders_table(fixed + [c for c in result.eps_schedules if c.dim == dim], dim, "value",
-                              lambda c: f"eps {c.eps_schedule or 'fixed'}"))
+        doc.add(*_orders_tables(fixed + [c for c in result.eps_schedules if c.dim == dim], dim, "value",
+                                lambda c: f"eps {c.eps_schedule or 'fixed'}"))
         doc.add(Figure(Path(eps_figures[dim].path), eps_figures[dim].title))
     doc.add(Heading("The gradient of a linear field", 3))
     doc.add(Paragraph(
