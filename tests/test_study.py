@@ -229,6 +229,27 @@ def test_log_ticks() -> None:
         assert len(ticks) >= 3 and all(low <= t <= high for t in ticks), (low, high, ticks)
 
 
+def test_html_navigation(report: tuple[Path, dict[str, Any]]) -> None:
+    out, _ = report
+    html = (out / "report.html").read_text()
+    ids = re.findall(r"id='([^']+)'", html)
+    links = re.findall(r"href='#([^']+)'", html)
+    headings = re.findall(r"<h[23] id='([^']+)'>", html)
+    assert len(ids) == len(set(ids))
+    assert links == headings and len(links) >= 15  # the contents list every section, in order
+    assert "<nav class='toc'>" in html and html.index("<nav class='toc'>") < html.index("<h2")
+    # the summary comes first, and names every verdict
+    assert headings[0] == "summary"
+    summary = html[html.index("id='summary'"):html.index("id='verdicts'")]
+    assert summary.count("<li>") >= 10 and "does not hold" in summary
+    # a click on a figure shows it full size
+    assert "id='zoom'" in html and "figure img" in html
+    markdown = (out / "report.md").read_text()
+    md_links = re.findall(r"\]\(#([^)]+)\)", markdown)
+    assert md_links == headings
+    assert all(f'<a id="{a}"></a>' in markdown for a in md_links)
+
+
 def test_convergence_tables_hold_one_number_per_cell(report: tuple[Path, dict[str, Any]]) -> None:
     out, _ = report
     markdown = (out / "report.md").read_text()

@@ -23,7 +23,7 @@ import numpy as np
 from .. import __version__
 from ..kernels import kernel, kernel_names
 from . import convergence as conv
-from .document import Document, Figure, Heading, Paragraph, Table
+from .document import BulletList, Document, Figure, Heading, Paragraph, Table
 from .progress import Progress
 
 __all__ = ["StudyOptions", "StudyResult", "Verdict", "run_study", "write_report"]
@@ -699,6 +699,15 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
         "Convention: W(x, h) = sigma_D / h^D f(|x|/h) on |x| <= R h; for the paper's kernels d = |x| / d_W with "
         "d_W = 2h, and eps is in units of d_W."
     ))
+    doc.add(Heading("Summary"))
+    counts = {v: sum(x.verdict == v for x in result.verdicts)
+              for v in ("holds", "holds partly", "does not hold")}
+    doc.add(Paragraph(
+        f"Of the paper's {len(result.verdicts)} claims tested here, {counts['holds']} hold, "
+        f"{counts['holds partly']} hold partly and {counts['does not hold']} do not hold. The numbers behind "
+        "each verdict are in the next section; the measurements follow."
+    ))
+    doc.add(BulletList([f"**{v.verdict}**: {v.claim}" for v in result.verdicts]))
     doc.add(Heading("Verdicts"))
     doc.add(Table(["claim of the paper", "verdict", "the numbers that decide it", "use instead"],
                   [[v.claim, v.verdict, v.evidence, v.instead] for v in result.verdicts]))
