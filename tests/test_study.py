@@ -260,3 +260,18 @@ def test_convergence_tables_hold_one_number_per_cell(report: tuple[Path, dict[st
         for cell in row.strip().strip("|").split("|")[1:]:
             number = r" (-?\d+\.\d\d ± \d+\.\d\d|nan ± nan|\d\.\d+e[+-]\d\d|) "
             assert re.fullmatch(number, cell), (row, cell)
+
+
+def test_disorder_verdict_gives_both_readings(report: tuple[Path, dict[str, Any]]) -> None:
+    _, data = report
+    claim = "W_eps 'is not sensitive to the disorder of the particles'"
+    verdict = {v["claim"]: v for v in data["verdicts"]}[claim]
+    evidence = verdict["evidence"]
+    assert "(1) The growth of the error from the lattice to 30% disorder" in evidence
+    assert "(2) The error itself on the disordered particles" in evidence
+    assert "The verdict follows reading (2)" in evidence
+    ratios = [float(x) for x in re.findall(r"\(x([\d.]+)\)", evidence)]
+    assert len(ratios) == 2  # the growth of W_eps's error and of M4's
+    times_m4 = re.search(r"W_eps's is ([\d.]+) times M4's", evidence)
+    assert times_m4 is not None
+    assert verdict["verdict"] == ("does not hold" if float(times_m4.group(1)) > 1 else "holds")

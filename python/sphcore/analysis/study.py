@@ -407,23 +407,37 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
         n_fine = lattice_w.resolutions[-1]
         ratio_w = dis_w.l2[-1] / lattice_w.l2[-1]
         dis_m4 = _case(wide, d0, "m4", 0.3, "plain", "value")
-        wc2_l = _case(wide, d0, "wendland_c2", 0.0, "plain", "value")
         wc2_d = _case(wide, d0, "wendland_c2", 0.3, "plain", "value")
         text = (
-            f"support {settings.resolved_support:g} spacings, {n_fine} particles per axis in {d0}D, L2 error of plain "
-            f"SPH: W_eps {lattice_w.l2[-1]:.3g} on a lattice, {dis_w.l2[-1]:.3g} at 30% disorder (x{ratio_w:.3g})"
+            f"support {settings.resolved_support:g} spacings, {n_fine} particles per axis in {d0}D, L2 "
+            "error of plain SPH interpolation. Two readings of the claim. (1) The growth of the error from "
+            f"the lattice to 30% disorder: W_eps {lattice_w.l2[-1]:.3g} -> {dis_w.l2[-1]:.3g} "
+            f"(x{ratio_w:.3g})"
         )
+        verdict = "does not hold" if ratio_w > 3.0 else "holds partly"
         if dis_m4 is not None:
-            text += (f"; M4 {lattice_m4.l2[-1]:.3g} -> {dis_m4.l2[-1]:.3g}, so on the same disordered particles W_eps's "
-                     f"error is {dis_w.l2[-1] / dis_m4.l2[-1]:.3g} times M4's")
-        if wc2_l is not None and wc2_d is not None:
-            text += f" and {dis_w.l2[-1] / wc2_d.l2[-1]:.3g} times Wendland C2's ({wc2_d.l2[-1]:.3g})"
-        text += (f". Its error grows less from the lattice only because it is larger there already. With the linear "
-                 f"correction W_eps gives {lin_w.l2[-1]:.3g} at 30% disorder." if lin_w else ".")
-        worse = dis_m4 is not None and dis_w.l2[-1] > dis_m4.l2[-1]
+            ratio_m4 = dis_m4.l2[-1] / lattice_m4.l2[-1]
+            text += (
+                f", M4 {lattice_m4.l2[-1]:.3g} -> {dis_m4.l2[-1]:.3g} (x{ratio_m4:.3g}): by this reading "
+                f"W_eps is {'less' if ratio_w < ratio_m4 else 'not less'} sensitive than M4. (2) The error "
+                f"itself on the disordered particles: W_eps's is {dis_w.l2[-1] / dis_m4.l2[-1]:.3g} times M4's"
+            )
+            if wc2_d is not None:
+                text += f" and {dis_w.l2[-1] / wc2_d.l2[-1]:.3g} times Wendland C2's ({wc2_d.l2[-1]:.3g})"
+            worse = dis_w.l2[-1] > dis_m4.l2[-1]
+            text += (
+                ". The verdict follows reading (2), the error one gets on disordered particles, because a "
+                "smaller growth from an error that is larger on the lattice already is no gain in accuracy"
+                + ("; by reading (1) alone W_eps would look the less sensitive of the two"
+                   if ratio_w < ratio_m4 and worse else "")
+            )
+            verdict = "does not hold" if worse else "holds"
+        if lin_w:
+            text += f". With the linear correction W_eps gives {lin_w.l2[-1]:.3g} at 30% disorder"
+        text += "."
         out.append(Verdict(
             "W_eps 'is not sensitive to the disorder of the particles'",
-            "does not hold" if worse or ratio_w > 3.0 else "holds partly",
+            verdict,
             text,
             "the linear correction (or Shepard normalisation for values) on disordered particles.",
         ))
