@@ -33,6 +33,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 __all__ = [
+    "DPI",
     "KERNEL_COLOURS",
     "PAPER_KERNELS",
     "STANDARD_KERNELS",
@@ -72,7 +73,9 @@ _PAPER_NAMES = {
     "exponential": "W3",
     "lorentzian": "W_ε",
 }
-_DPI = 100  # figures are drawn at the report page's width (about 1100 px), text at 9-10 pt
+#: Figures are about 11 in wide, the report page's width, so that 9-10 pt text reads at the page's
+#: scale; 150 dpi leaves the full-size view (a click in the HTML) half as large again.
+DPI = 150
 _ORDER_NAMES = ("W", "dW/dx", "d²W/dx²")
 
 #: One colour per kernel, the same in every panel and figure of the report (Figs. 2-4 and the
@@ -146,7 +149,7 @@ def _new_figure(width: float, height: float) -> Any:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(width, height), dpi=_DPI, layout="constrained")
+    figure = Figure(figsize=(width, height), dpi=DPI, layout="constrained")
     FigureCanvasAgg(figure)
     return figure
 
@@ -156,7 +159,7 @@ def _save(figure: Any, folder: str | Path, filename: str) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     path = out / filename
     # No metadata beyond the image, so repeated runs write identical bytes.
-    figure.savefig(path, dpi=_DPI, metadata={"Software": None})
+    figure.savefig(path, dpi=DPI, metadata={"Software": None})
     return path
 
 

@@ -455,7 +455,8 @@ _SCHEDULE_STYLES = {
 
 def _mathtext(text: str) -> str:
     """A title or label in matplotlib mathtext: W_eps, eps_0, eps, h^2 and pi typeset."""
-    for word, typeset in (("W_eps", r"$W_\varepsilon$"), ("eps_0", r"$\varepsilon_0$"), ("eps", r"$\varepsilon$")):
+    words = (("W_eps", r"$W_\varepsilon$"), ("eps_0", r"$\varepsilon_0$"), ("eps", r"$\varepsilon$"))
+    for word, typeset in words:
         text = re.sub(rf"(?<![\w$\\]){word}(?!\w)", typeset.replace("\\", "\\\\"), text)
     return text.replace("h^2", "h²").replace(" pi ", "π")
 
@@ -511,7 +512,7 @@ def _convergence_figure(
     from matplotlib.lines import Line2D
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter, NullLocator
 
-    from .figures import FigureFile, colour_key, kernel_colour
+    from .figures import DPI, FigureFile, colour_key, kernel_colour
 
     chosen = [c for c in cases if c.dim == dim and c.quantity == quantity]
     disorders = sorted({c.disorder for c in chosen})
@@ -533,7 +534,7 @@ def _convergence_figure(
             return {"ls": "--", "marker": "o", "ms": 6, "mfc": "none", "lw": 1.4, "zorder": 3}
         return {"ls": "-", "marker": "o", "ms": 3.5, "lw": 1.5, "zorder": 2}
 
-    fig = MplFigure(figsize=(11.0, 2.7 * len(methods) + 0.9), dpi=100, layout="constrained")
+    fig = MplFigure(figsize=(11.0, 2.7 * len(methods) + 0.9), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(len(methods), len(disorders), squeeze=False, sharex=True, sharey=True)
     every_h = [h for c in chosen for h in c.h]
