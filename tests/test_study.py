@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from html import escape
 from pathlib import Path
 from typing import Any
 
@@ -230,7 +231,7 @@ def test_log_ticks() -> None:
 
 
 def test_html_navigation(report: tuple[Path, dict[str, Any]]) -> None:
-    out, _ = report
+    out, data = report
     html = (out / "report.html").read_text()
     ids = re.findall(r"id='([^']+)'", html)
     links = re.findall(r"href='#([^']+)'", html)
@@ -241,7 +242,9 @@ def test_html_navigation(report: tuple[Path, dict[str, Any]]) -> None:
     # the summary comes first, and names every verdict
     assert headings[0] == "summary"
     summary = html[html.index("id='summary'"):html.index("id='verdicts'")]
-    assert summary.count("<li>") >= 10 and "does not hold" in summary
+    claims = [v["claim"] for v in data["verdicts"]]
+    assert summary.count("<li>") == len({v["verdict"] for v in data["verdicts"]})  # one line per verdict
+    assert all(escape(claim) in summary for claim in claims)
     # a click on a figure shows it full size
     assert "id='zoom'" in html and "figure img" in html
     markdown = (out / "report.md").read_text()

@@ -722,7 +722,10 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
         f"{counts['holds partly']} hold partly and {counts['does not hold']} do not hold. The numbers behind "
         "each verdict are in the next section; the measurements follow."
     ))
-    doc.add(BulletList([f"**{v.verdict}**: {v.claim}" for v in result.verdicts]))
+    doc.add(BulletList([
+        f"**{word}** ({counts[word]}): " + "; ".join(v.claim for v in result.verdicts if v.verdict == word) + "."
+        for word in ("does not hold", "holds partly", "holds") if counts[word]
+    ]))
     doc.add(Heading("Verdicts"))
     doc.add(Table(["claim of the paper", "verdict", "the numbers that decide it", "use instead"],
                   [[v.claim, v.verdict, v.evidence, v.instead] for v in result.verdicts]))
