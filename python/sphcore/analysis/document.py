@@ -157,7 +157,8 @@ class Document:
                 lines.append("")
             else:
                 rel = block.path.relative_to(relative_to).as_posix()
-                lines += [f"[![{block.caption}]({rel})]({rel})", "", f"*{block.caption}*", ""]
+                alt = block.caption.split(". ")[0]  # the caption's first sentence; the whole one follows
+                lines += [f"[![{alt}]({rel})]({rel})", "", f"*{block.caption}*", ""]
         return "\n".join(lines)
 
     def _toc_html(self, anchors: dict[int, str]) -> str:
@@ -208,7 +209,8 @@ class Document:
             else:
                 data = base64.b64encode(block.path.read_bytes()).decode("ascii")
                 body.append(
-                    f"<figure><img alt='{html.escape(block.caption)}' src='data:image/png;base64,{data}'>"
+                    f"<figure><img alt='{html.escape(block.caption.split('. ')[0])}' "
+                    f"src='data:image/png;base64,{data}'>"
                     f"<figcaption>{_inline_html(block.caption)}</figcaption></figure>"
                 )
         return (

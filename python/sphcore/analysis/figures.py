@@ -414,7 +414,7 @@ def _kernel_figure(
         f"Fig. {order + 2}. {what} along a line through the kernel centre, each kernel exactly "
         f"normalised in {dim}D (σ_{dim} from the library; h = 1, so the paper's d_W = 2 and d = x/2). "
         f"Kernels: {labels}. Dotted lines mark the support edges |x| = R h; a curve too tall for "
-        "its linear panel is labelled with its peak."
+        "its linear panel gives its peak in the legend."
     )
     if any(draw is _loglog_panel for draw, _, _ in panels):
         title += (

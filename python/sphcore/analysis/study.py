@@ -493,8 +493,8 @@ def log_ticks(low: float, high: float) -> list[float]:
 
 
 def _log_label(value: float, plain: bool) -> str:
-    """A log-axis tick label: "0.05" with ``plain`` (from 10^-3 to 10^3), else "2×10⁻⁵" in mathtext."""
-    if plain and 1e-3 <= value < 1e3:
+    """A log-axis tick label: "0.05" with ``plain`` (from 10^-4 to 10^3), else "2×10⁻⁵" in mathtext."""
+    if plain and 1e-4 <= value < 1e3:
         return f"{value:.2g}"
     exponent = math.floor(math.log10(value) + 1e-9)
     mantissa = value / 10.0**exponent
@@ -710,7 +710,8 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
     mode = "quick" if options.quick else "full"
     doc.add(Paragraph(
         f"sphcore {__version__}, {mode} study, dimensions {', '.join(map(str, options.dims))}, seed {options.seed}. "
-        "Every number below was computed by the library when this report was written; `results.json` holds them all. "
+        "Every number below was computed by the library when this report was written; `results.json` holds "
+        "them all; a click on a figure opens it full size. "
         "Convention: W(x, h) = sigma_D / h^D f(|x|/h) on |x| <= R h; for the paper's kernels d = |x| / d_W with "
         "d_W = 2h, and eps is in units of d_W."
     ))
