@@ -259,6 +259,7 @@ def test_convergence_tables_hold_one_number_per_cell(report: tuple[Path, dict[st
     section = markdown[markdown.index("## 4. Convergence"):]
     rows = [row for row in section.splitlines() if row.startswith("| ") and ("±" in row or "e-0" in row)]
     assert len(rows) >= 20
+    assert "| eps schedule | plain, 0% |" in section and "| eps fixed |" in section
     for row in rows:
         for cell in row.strip().strip("|").split("|")[1:]:
             number = r" (-?\d+\.\d\d ± \d+\.\d\d|nan ± nan|\d\.\d+e[+-]\d\d|) "

@@ -184,7 +184,7 @@ def heaviside_figure(folder: str | Path, eps_values: Sequence[float] = (0.01, 0.
         # Five ticks labelled "-1", "-0.5", ...: the default eight two-decimal labels run together.
         ax.set_xticks([-1.0, -0.5, 0.0, 0.5, 1.0])
         ax.xaxis.set_major_formatter(_plain_formatter())
-        ax.set_xlabel("x (units of d_W)")
+        ax.set_xlabel("x (units of $d_W$)")
         ax.set_ylabel("H(x)")
         ax.set_title(rf"({chr(ord('a') + index)}) $\varepsilon$ = {eps:g}")
         ax.grid(alpha=0.3)

@@ -596,7 +596,9 @@ def _orders_tables(cases: Sequence[conv.ConvergenceCase], dim: int, quantity: st
     chosen = [c for c in cases if c.dim == dim and c.quantity == quantity]
     methods = list(dict.fromkeys(c.method for c in chosen))
     disorders = sorted({c.disorder for c in chosen})
-    header = ["kernel"] + [f"{m}, {d:.0%}" for m in methods for d in disorders]
+    by_schedule = all(group(c) in _SCHEDULE_STYLES for c in chosen)
+    first = "eps schedule" if by_schedule else "kernel"
+    header = [first] + [f"{m}, {d:.0%}" for m in methods for d in disorders]
     orders, errors = [], []
     for label in dict.fromkeys(group(c) for c in chosen):
         order_row, error_row = [label], [label]
@@ -607,7 +609,7 @@ def _orders_tables(cases: Sequence[conv.ConvergenceCase], dim: int, quantity: st
                 error_row.append(f"{match[0].l2[-1]:.1e}" if match else "")
         orders.append(order_row)
         errors.append(error_row)
-    if not all(row[0] in _SCHEDULE_STYLES for row in orders):
+    if not by_schedule:
         firsts = {group(c): c for c in reversed(chosen)}
         twins = same_kernels([(firsts[row[0]].kernel, firsts[row[0]].params) for row in orders], dim)
         for row in orders + errors:
