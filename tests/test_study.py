@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import math
+import re
+from html import escape
 from pathlib import Path
 from typing import Any
 
@@ -19,11 +21,35 @@ from sphcore.analysis.study import StudyOptions, run_study, write_report
 pytest.importorskip("matplotlib")
 
 
+# The lines of every figure the report saves: (file name, kernel key, colour, line style, x ticks in view).
+_LINES: list[tuple[str, str, str, str]] = []
+_XTICKS: dict[str, list[int]] = {}
+
+
 @pytest.fixture(scope="module")
 def report(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+    from matplotlib import colors
+    from matplotlib.figure import Figure
+
     out = tmp_path_factory.mktemp("report")
     result = run_study(StudyOptions(quick=True), progress=False)
-    write_report(result, out, progress=False)
+    save = Figure.savefig
+
+    def recording_savefig(self: Any, fname: Any, *args: Any, **kwargs: Any) -> Any:
+        name = Path(fname).name
+        for ax in self.axes:
+            for line in ax.get_lines():
+                if line.get_gid():
+                    colour = colors.to_hex(line.get_color())
+                    _LINES.append((name, line.get_gid(), colour, line.get_linestyle()))
+            if name.startswith(("convergence", "eps_schedules")):
+                low, high = sorted(ax.get_xlim())
+                _XTICKS.setdefault(name, []).append(sum(low <= t <= high for t in ax.get_xticks()))
+        return save(self, fname, *args, **kwargs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Figure, "savefig", recording_savefig)
+        write_report(result, out, progress=False)
     return out, json.loads((out / "results.json").read_text())
 
 
@@ -161,3 +187,99 @@ def test_cli_rejects_bad_dims(capsys: pytest.CaptureFixture[str]) -> None:
         main(["report", "--dims", "1,5"])
     assert "--dims takes" in capsys.readouterr().err
     assert sphcore.kernel("m4").radius == 2.0
+
+
+def test_every_kernel_has_one_colour_across_the_figures(report: tuple[Path, dict[str, Any]]) -> None:
+    kernel_lines = [line for line in _LINES if not line[1].startswith("eps ")]
+    files = {name for name, *_ in kernel_lines}
+    assert {"fig2_weight_functions.png", "convergence_1d_value.png", "convergence_2d_gradient.png"} <= files
+    colour_of: dict[str, set[str]] = {}
+    for _, key, colour, _ in kernel_lines:
+        colour_of.setdefault(key, set()).add(colour)
+    assert {"m4", "m6", "exponential", "lorentzian(eps=0.1)", "lorentzian(eps=0.01)"} <= set(colour_of)
+    for key, seen in colour_of.items():
+        assert len(seen) == 1, (key, seen)
+    by_colour = [next(iter(seen)) for seen in colour_of.values()]
+    assert len(set(by_colour)) == len(by_colour)  # and no two kernels share one
+
+
+def test_identical_kernels_are_told_apart(report: tuple[Path, dict[str, Any]]) -> None:
+    out, data = report
+    styles = {(name, key): style for name, key, _, style in _LINES}
+    # M4 is Liu's cubic spline; in 1D Wendland C2 is the quartic spline of the EFG method.
+    assert styles[("convergence_1d_value.png", "m4")] == "--"
+    assert styles[("convergence_1d_value.png", "cubic_spline_liu")] == "-"
+    assert styles[("convergence_1d_value.png", "wendland_c2")] == "--"
+    assert styles[("convergence_2d_value.png", "wendland_c2")] == "-"
+    captions = {f["file"]: f["caption"] for f in data["figures"]}
+    caption = captions["convergence_1d_value.png"]
+    assert "cubic_spline_liu and m4 are the same kernel in 1D" in caption
+    assert "quartic_spline_efg and wendland_c2 are the same kernel in 1D" in caption
+    assert "quartic_spline_efg" not in captions["convergence_2d_value.png"]
+    assert "m4 (the same kernel as cubic_spline_liu in 1D)" in (out / "report.md").read_text()
+
+
+def test_convergence_axes_label_three_or_more_h_ticks(report: tuple[Path, dict[str, Any]]) -> None:
+    assert len(_XTICKS) >= 6
+    for name, counts in _XTICKS.items():
+        assert min(counts) >= 3, (name, counts)
+
+
+def test_log_ticks() -> None:
+    from sphcore.analysis.study import log_ticks
+
+    assert log_ticks(1e-3, 1.0) == [1e-3, 1e-2, 1e-1, 1.0]
+    for low, high in ((0.011, 0.06), (0.03, 0.05), (0.0012, 0.0031), (0.5, 4.0)):
+        ticks = log_ticks(low, high)
+        assert len(ticks) >= 3 and all(low <= t <= high for t in ticks), (low, high, ticks)
+
+
+def test_html_navigation(report: tuple[Path, dict[str, Any]]) -> None:
+    out, data = report
+    html = (out / "report.html").read_text()
+    ids = re.findall(r"id='([^']+)'", html)
+    links = re.findall(r"href='#([^']+)'", html)
+    headings = re.findall(r"<h[23] id='([^']+)'>", html)
+    assert len(ids) == len(set(ids))
+    assert links == headings and len(links) >= 15  # the contents list every section, in order
+    assert "<nav class='toc'>" in html and html.index("<nav class='toc'>") < html.index("<h2")
+    # the summary comes first, and names every verdict
+    assert headings[0] == "summary"
+    summary = html[html.index("id='summary'"):html.index("id='verdicts'")]
+    claims = [v["claim"] for v in data["verdicts"]]
+    assert summary.count("<li>") == len({v["verdict"] for v in data["verdicts"]})  # one line per verdict
+    assert all(escape(claim) in summary for claim in claims)
+    # a click on a figure shows it full size
+    assert "id='zoom'" in html and "figure img" in html
+    markdown = (out / "report.md").read_text()
+    md_links = re.findall(r"\]\(#([^)]+)\)", markdown)
+    assert md_links == headings
+    assert all(f'<a id="{a}"></a>' in markdown for a in md_links)
+
+
+def test_convergence_tables_hold_one_number_per_cell(report: tuple[Path, dict[str, Any]]) -> None:
+    out, _ = report
+    markdown = (out / "report.md").read_text()
+    section = markdown[markdown.index("## 4. Convergence"):]
+    rows = [row for row in section.splitlines() if row.startswith("| ") and ("±" in row or "e-0" in row)]
+    assert len(rows) >= 20
+    assert "| eps schedule | plain, 0% |" in section and "| eps fixed |" in section
+    for row in rows:
+        for cell in row.strip().strip("|").split("|")[1:]:
+            number = r" (-?\d+\.\d\d ± \d+\.\d\d|nan ± nan|\d\.\d+e[+-]\d\d|) "
+            assert re.fullmatch(number, cell), (row, cell)
+
+
+def test_disorder_verdict_gives_both_readings(report: tuple[Path, dict[str, Any]]) -> None:
+    _, data = report
+    claim = "W_eps 'is not sensitive to the disorder of the particles'"
+    verdict = {v["claim"]: v for v in data["verdicts"]}[claim]
+    evidence = verdict["evidence"]
+    assert "(1) The growth of the error from the lattice to 30% disorder" in evidence
+    assert "(2) The error itself on the disordered particles" in evidence
+    assert "The verdict follows reading (2)" in evidence
+    ratios = [float(x) for x in re.findall(r"\(x([\d.]+)\)", evidence)]
+    assert len(ratios) == 2  # the growth of W_eps's error and of M4's
+    times_m4 = re.search(r"W_eps's is ([\d.]+) times M4's", evidence)
+    assert times_m4 is not None
+    assert verdict["verdict"] == ("does not hold" if float(times_m4.group(1)) > 1 else "holds")

@@ -23,7 +23,7 @@ import numpy as np
 from .. import __version__
 from ..kernels import kernel, kernel_names
 from . import convergence as conv
-from .document import Document, Figure, Heading, Paragraph, Table
+from .document import BulletList, Document, Figure, Heading, Paragraph, Table
 from .progress import Progress
 
 __all__ = ["StudyOptions", "StudyResult", "Verdict", "run_study", "write_report"]
@@ -415,23 +415,37 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
         n_fine = lattice_w.resolutions[-1]
         ratio_w = dis_w.l2[-1] / lattice_w.l2[-1]
         dis_m4 = _case(wide, d0, "m4", 0.3, "plain", "value")
-        wc2_l = _case(wide, d0, "wendland_c2", 0.0, "plain", "value")
         wc2_d = _case(wide, d0, "wendland_c2", 0.3, "plain", "value")
         text = (
-            f"support {settings.resolved_support:g} spacings, {n_fine} particles per axis in {d0}D, L2 error of plain "
-            f"SPH: W_eps {lattice_w.l2[-1]:.3g} on a lattice, {dis_w.l2[-1]:.3g} at 30% disorder (x{ratio_w:.3g})"
+            f"support {settings.resolved_support:g} spacings, {n_fine} particles per axis in {d0}D, L2 "
+            "error of plain SPH interpolation. Two readings of the claim. (1) The growth of the error from "
+            f"the lattice to 30% disorder: W_eps {lattice_w.l2[-1]:.3g} -> {dis_w.l2[-1]:.3g} "
+            f"(x{ratio_w:.3g})"
         )
+        verdict = "does not hold" if ratio_w > 3.0 else "holds partly"
         if dis_m4 is not None:
-            text += (f"; M4 {lattice_m4.l2[-1]:.3g} -> {dis_m4.l2[-1]:.3g}, so on the same disordered particles W_eps's "
-                     f"error is {dis_w.l2[-1] / dis_m4.l2[-1]:.3g} times M4's")
-        if wc2_l is not None and wc2_d is not None:
-            text += f" and {dis_w.l2[-1] / wc2_d.l2[-1]:.3g} times Wendland C2's ({wc2_d.l2[-1]:.3g})"
-        text += (f". Its error grows less from the lattice only because it is larger there already. With the linear "
-                 f"correction W_eps gives {lin_w.l2[-1]:.3g} at 30% disorder." if lin_w else ".")
-        worse = dis_m4 is not None and dis_w.l2[-1] > dis_m4.l2[-1]
+            ratio_m4 = dis_m4.l2[-1] / lattice_m4.l2[-1]
+            text += (
+                f", M4 {lattice_m4.l2[-1]:.3g} -> {dis_m4.l2[-1]:.3g} (x{ratio_m4:.3g}): by this reading "
+                f"W_eps is {'less' if ratio_w < ratio_m4 else 'not less'} sensitive than M4. (2) The error "
+                f"itself on the disordered particles: W_eps's is {dis_w.l2[-1] / dis_m4.l2[-1]:.3g} times M4's"
+            )
+            if wc2_d is not None:
+                text += f" and {dis_w.l2[-1] / wc2_d.l2[-1]:.3g} times Wendland C2's ({wc2_d.l2[-1]:.3g})"
+            worse = dis_w.l2[-1] > dis_m4.l2[-1]
+            text += (
+                ". The verdict follows reading (2), the error one gets on disordered particles, because a "
+                "smaller growth from an error that is larger on the lattice already is no gain in accuracy"
+                + ("; by reading (1) alone W_eps would look the less sensitive of the two"
+                   if ratio_w < ratio_m4 and worse else "")
+            )
+            verdict = "does not hold" if worse else "holds"
+        if lin_w:
+            text += f". With the linear correction W_eps gives {lin_w.l2[-1]:.3g} at 30% disorder"
+        text += "."
         out.append(Verdict(
             "W_eps 'is not sensitive to the disorder of the particles'",
-            "does not hold" if worse or ratio_w > 3.0 else "holds partly",
+            verdict,
             text,
             "the linear correction (or Shepard normalisation for values) on disordered particles.",
         ))
@@ -439,77 +453,185 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
 
 
 # -- writing --------------------------------------------------------------------------------------
-_METHOD_STYLE = {"plain": "-", "shepard": "--", "bonet_lok": "--", "linear": ":"}
+# The eps schedules of W_eps: W_eps's colour, told apart by line style and marker.
+_SCHEDULE_STYLES = {
+    "eps fixed": ("-", "o"),
+    "eps proportional to h": ("--", "s"),
+    "eps proportional to h^2": (":", "^"),
+}
+
+
+def _mathtext(text: str) -> str:
+    """A title or label in matplotlib mathtext: W_eps, eps_0, eps, h^2 and pi typeset."""
+    words = (("W_eps", r"$W_\varepsilon$"), ("eps_0", r"$\varepsilon_0$"), ("eps", r"$\varepsilon$"))
+    for word, typeset in words:
+        text = re.sub(rf"(?<![\w$\\]){word}(?!\w)", typeset.replace("\\", "\\\\"), text)
+    return text.replace("h^2", "h²").replace(" pi ", "π")
+
+
+def same_kernels(names: Sequence[tuple[str, dict[str, Any]]], dim: int) -> dict[str, str]:
+    """Kernels that are one function in ``dim`` dimensions under two names: each later name, keyed
+    to the first (e.g. ``{"m4": "cubic_spline_liu"}``; ``quartic_spline_efg`` is Wendland C2 in 1D)."""
+    out: dict[str, str] = {}
+    seen: list[tuple[str, Any, np.ndarray]] = []
+    r = np.linspace(0.0, 3.0, 601)
+    for name, params in names:
+        k = kernel(name, **params)
+        label = conv.ConvergenceCase(dim, name, dict(params), None, 0.0, "", "").label
+        w = np.asarray(k.W(r, 1.0, dim), dtype=np.float64)
+        for first, radius, values in seen:
+            if radius == k.radius and np.allclose(w, values, rtol=1e-12, atol=1e-14 * float(np.max(w))):
+                out[label] = first
+                break
+        else:
+            seen.append((label, k.radius, w))
+    return out
+
+
+def log_ticks(low: float, high: float) -> list[float]:
+    """Ticks for a log axis from ``low`` to ``high``: at 1, 2 and 5 per decade, or at every
+    mantissa 1-9 when that gives fewer than three, so that a span of less than a decade still
+    carries three or more labelled ticks."""
+    decades = range(math.floor(math.log10(low)), math.ceil(math.log10(high)) + 1)
+    for mantissas in ((1.0,), (1.0, 2.0, 5.0), (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0)):
+        ticks = [m * 10.0**e for e in decades for m in mantissas if low <= m * 10.0**e <= high]
+        if len(ticks) >= 3:
+            return ticks
+    return ticks
+
+
+def _log_label(value: float, plain: bool) -> str:
+    """A log-axis tick label: "0.05" with ``plain`` (from 10^-4 to 10^3), else "2×10⁻⁵" in mathtext."""
+    if plain and 1e-4 <= value < 1e3:
+        return f"{value:.2g}"
+    exponent = math.floor(math.log10(value) + 1e-9)
+    mantissa = value / 10.0**exponent
+    if abs(mantissa - 1.0) < 1e-6:
+        return rf"$10^{{{exponent}}}$"
+    return rf"${mantissa:.2g}\times10^{{{exponent}}}$"
 
 
 def _convergence_figure(
     cases: Sequence[conv.ConvergenceCase], dim: int, quantity: str, folder: Path, title: str, key: str,
     group: Callable[[conv.ConvergenceCase], str],
 ) -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure as MplFigure
-    from matplotlib.ticker import NullFormatter
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter, NullLocator
 
-    from .figures import FigureFile
+    from .figures import DPI, FigureFile, colour_key, kernel_colour
 
     chosen = [c for c in cases if c.dim == dim and c.quantity == quantity]
     disorders = sorted({c.disorder for c in chosen})
     methods = list(dict.fromkeys(c.method for c in chosen))
-    fig = MplFigure(figsize=(4.1 * len(disorders), 3.2 * len(methods)), dpi=110)
-    axes = fig.subplots(len(methods), len(disorders), squeeze=False, sharex=True, sharey=True)
     labels = list(dict.fromkeys(group(c) for c in chosen))
-    colours = {label: f"C{i % 10}" for i, label in enumerate(labels)}
+    by_schedule = all(label in _SCHEDULE_STYLES for label in labels)
+    first_case = {group(c): c for c in reversed(chosen)}
+    named = [(first_case[g].kernel, first_case[g].params) for g in labels]
+    twins = {} if by_schedule else same_kernels(named, dim)
+
+    def colour(c: conv.ConvergenceCase) -> str:
+        return kernel_colour(kernel(c.kernel, **c.params))
+
+    def style(c: conv.ConvergenceCase) -> dict[str, Any]:
+        if by_schedule:
+            ls, marker = _SCHEDULE_STYLES[group(c)]
+            return {"ls": ls, "marker": marker, "ms": 4.5, "lw": 1.5, "zorder": 2}
+        if group(c) in twins:  # the same kernel as one drawn already: dashed, open markers, on top
+            return {"ls": "--", "marker": "o", "ms": 6, "mfc": "none", "lw": 1.4, "zorder": 3}
+        return {"ls": "-", "marker": "o", "ms": 3.5, "lw": 1.5, "zorder": 2}
+
+    fig = MplFigure(figsize=(11.0, 2.7 * len(methods) + 0.9), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(methods), len(disorders), squeeze=False, sharex=True, sharey=True)
+    every_h = [h for c in chosen for h in c.h]
     for i, method in enumerate(methods):
         for j, disorder in enumerate(disorders):
             ax = axes[i][j]
-            for c in chosen:
-                if c.method == method and c.disorder == disorder:
-                    ax.loglog(c.h, c.l2, marker="o", ms=3, lw=1.3, color=colours[group(c)],
-                              label=f"{group(c)}: p = {c.order_l2:.2f}")
             ref = [c for c in chosen if c.method == method and c.disorder == disorder]
+            for c in ref:
+                gid = group(c) if by_schedule else colour_key(kernel(c.kernel, **c.params))
+                ax.loglog(c.h, c.l2, color=colour(c), gid=gid, **style(c))
             if ref:
                 anchor = np.nanmedian([c.l2[0] for c in ref])
-                ax.loglog(ref[0].h, anchor * (np.array(ref[0].h) / ref[0].h[0]) ** 2, color="0.6", lw=0.8, ls="--",
-                          label="slope 2")
-            ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels of a log axis overlap
-            ax.set_title(f"{method}, disorder {disorder:.0%}", fontsize=9)
-            ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=6, loc="lower right")
+                ax.loglog(ref[0].h, anchor * (np.array(ref[0].h) / ref[0].h[0]) ** 2, color="0.55", lw=0.9,
+                          ls=":", zorder=1)
+            ax.set_title(f"{method}, disorder {disorder:.0%}", fontsize=10)
+            ax.grid(alpha=0.3, which="major")
+            ax.tick_params(labelsize=9)
             if i == len(methods) - 1:
-                ax.set_xlabel("h")
+                ax.set_xlabel("h", fontsize=10)
             if j == 0:
-                ax.set_ylabel(f"L2 error of the {quantity}")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+                ax.set_ylabel(f"L2 error, {quantity}", fontsize=10)
+    # Labelled ticks at 1, 2, 5 (or more) per decade on both axes, so that a span of less than a decade
+    # still reads; no minor ticks, whose labels would overlap.
+    low, high = min(every_h), max(every_h)
+    y_low, y_high = axes[0][0].get_ylim()
+    for ax in axes.ravel():
+        ax.set_xlim(low / 1.15, high * 1.15)
+        ax.set_ylim(y_low, y_high)
+        for axis, ticks, plain in ((ax.xaxis, log_ticks(low / 1.15, high * 1.15), True),
+                                   (ax.yaxis, log_ticks(y_low, y_high), False)):
+            axis.set_major_locator(FixedLocator(ticks))
+            axis.set_major_formatter(FuncFormatter(lambda v, _, plain=plain: _log_label(v, plain)))
+            axis.set_minor_locator(NullLocator())
+            axis.set_minor_formatter(NullFormatter())
+    handles = []
+    for label in labels:
+        c = first_case[label]
+        text = f"{label} (= {twins[label]})" if label in twins else label
+        handles.append(Line2D([], [], color=colour(c), label=_mathtext(text), **style(c)))
+    handles.append(Line2D([], [], color="0.55", lw=0.9, ls=":", label="slope 2 (error ~ h²)"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=9, frameon=False)
+    fig.suptitle(_mathtext(title), fontsize=11)
     path = folder / f"{key}.png"
-    fig.savefig(path)
-    return FigureFile(key, str(path), title)
+    fig.savefig(path, metadata={"Software": None})
+    caption = title + ". Orders fitted to these lines are in the table above."
+    if twins:
+        caption += " " + "; ".join(
+            f"{b} and {a} are the same kernel in {dim}D, so their lines coincide ({a} dashed, open markers)"
+            for a, b in twins.items()
+        ) + "."
+    return FigureFile(key, str(path), caption)
 
 
-def _orders_table(cases: Sequence[conv.ConvergenceCase], dim: int, quantity: str,
-                  group: Callable[[conv.ConvergenceCase], str]) -> Table:
+def _orders_tables(cases: Sequence[conv.ConvergenceCase], dim: int, quantity: str,
+                   group: Callable[[conv.ConvergenceCase], str]) -> list[Table]:
+    """Two tables, one number per cell: the fitted order of the L2 error (± its standard error), and
+    the L2 error at the finest resolution (folded in the HTML). The L∞ orders and errors are in
+    results.json."""
     chosen = [c for c in cases if c.dim == dim and c.quantity == quantity]
     methods = list(dict.fromkeys(c.method for c in chosen))
     disorders = sorted({c.disorder for c in chosen})
-    header = ["kernel"] + [f"{m}, {d:.0%}" for m in methods for d in disorders]
-    rows = []
+    by_schedule = all(group(c) in _SCHEDULE_STYLES for c in chosen)
+    first = "eps schedule" if by_schedule else "kernel"
+    header = [first] + [f"{m}, {d:.0%}" for m in methods for d in disorders]
+    orders, errors = [], []
     for label in dict.fromkeys(group(c) for c in chosen):
-        row = [label]
+        order_row, error_row = [label], [label]
         for m in methods:
             for d in disorders:
                 match = [c for c in chosen if group(c) == label and c.method == m and c.disorder == d]
-                if match:
-                    c = match[0]
-                    row.append(f"{c.order_l2:.2f}±{c.order_l2_error:.2f} ({c.l2[-1]:.1e}); "
-                               f"L∞ {c.order_linf:.2f}±{c.order_linf_error:.2f} ({c.linf[-1]:.1e})")
-                else:
-                    row.append("")
-        rows.append(row)
-    return Table(header, rows, caption=f"Fitted order p of the L2 error of the {quantity} (error ~ h^p), ± its "
-                                       f"standard error, and the L2 error at the finest resolution; then the same "
-                                       f"for the L∞ error. {dim}D.")
+                order_row.append(f"{match[0].order_l2:.2f} ± {match[0].order_l2_error:.2f}" if match else "")
+                error_row.append(f"{match[0].l2[-1]:.1e}" if match else "")
+        orders.append(order_row)
+        errors.append(error_row)
+    if not by_schedule:
+        firsts = {group(c): c for c in reversed(chosen)}
+        twins = same_kernels([(firsts[row[0]].kernel, firsts[row[0]].params) for row in orders], dim)
+        for row in orders + errors:
+            if row[0] in twins:
+                row[0] += f" (the same kernel as {twins[row[0]]} in {dim}D)"
+    what = {"value": "interpolated values", "gradient": "gradients"}[quantity]
+    finest = max((c.resolutions[-1] for c in chosen), default=0)
+    return [
+        Table(header, orders, caption=f"{dim}D, {what}: fitted order p of the L2 error (error ~ h^p) ± "
+                                      "its standard error, per method and disorder. The L∞ orders are in "
+                                      "results.json."),
+        Table(header, errors, caption=f"{dim}D, {what}: L2 error at the finest resolution ({finest} "
+                                      "particles per axis).", collapsed=True),
+    ]
 
 
 def write_report(result: StudyResult, out: str | Path, progress: bool = True) -> dict[str, Path]:
@@ -599,10 +721,23 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
     mode = "quick" if options.quick else "full"
     doc.add(Paragraph(
         f"sphcore {__version__}, {mode} study, dimensions {', '.join(map(str, options.dims))}, seed {options.seed}. "
-        "Every number below was computed by the library when this report was written; `results.json` holds them all. "
+        "Every number below was computed by the library when this report was written; `results.json` holds "
+        "them all; a click on a figure opens it full size. "
         "Convention: W(x, h) = sigma_D / h^D f(|x|/h) on |x| <= R h; for the paper's kernels d = |x| / d_W with "
         "d_W = 2h, and eps is in units of d_W."
     ))
+    doc.add(Heading("Summary"))
+    counts = {v: sum(x.verdict == v for x in result.verdicts)
+              for v in ("holds", "holds partly", "does not hold")}
+    doc.add(Paragraph(
+        f"Of the paper's {len(result.verdicts)} claims tested here, {counts['holds']} hold, "
+        f"{counts['holds partly']} hold partly and {counts['does not hold']} do not hold. The numbers behind "
+        "each verdict are in the next section; the measurements follow."
+    ))
+    doc.add(BulletList([
+        f"**{word}** ({counts[word]}): " + "; ".join(v.claim for v in result.verdicts if v.verdict == word) + "."
+        for word in ("does not hold", "holds partly", "holds") if counts[word]
+    ]))
     doc.add(Heading("Verdicts"))
     doc.add(Table(["claim of the paper", "verdict", "the numbers that decide it", "use instead"],
                   [[v.claim, v.verdict, v.evidence, v.instead] for v in result.verdicts]))
@@ -638,7 +773,7 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
     for dim in options.dims:
         for quantity in ("value", "gradient"):
             doc.add(Heading(f"{dim}D, {quantity}s", 3))
-            doc.add(_orders_table(result.convergence, dim, quantity, lambda c: c.label))
+            doc.add(*_orders_tables(result.convergence, dim, quantity, lambda c: c.label))
             doc.add(Figure(Path(conv_figures[(dim, quantity)].path), conv_figures[(dim, quantity)].title))
     doc.add(Heading("How many neighbours a kernel needs: the partition of unity", 3))
     doc.add(Paragraph(
@@ -662,7 +797,7 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
                           + " in the quick study; the full study adds 3D."))
     for dim in resolved_dims:
         for quantity in ("value", "gradient"):
-            doc.add(_orders_table(result.resolved, dim, quantity, lambda c: c.label))
+            doc.add(*_orders_tables(result.resolved, dim, quantity, lambda c: c.label))
         doc.add(Figure(Path(conv_figures[(dim, "resolved")].path), conv_figures[(dim, "resolved")].title))
     doc.add(Heading("W_eps with eps fixed, proportional to h, and to h^2", 3))
     doc.add(Paragraph(
@@ -673,8 +808,8 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
     ))
     for dim in resolved_dims:
         fixed = [c for c in result.resolved if c.kernel == "lorentzian" and c.dim == dim and c.quantity == "value"]
-        doc.add(_orders_table(fixed + [c for c in result.eps_schedules if c.dim == dim], dim, "value",
-                              lambda c: f"eps {c.eps_schedule or 'fixed'}"))
+        doc.add(*_orders_tables(fixed + [c for c in result.eps_schedules if c.dim == dim], dim, "value",
+                                lambda c: f"eps {c.eps_schedule or 'fixed'}"))
         doc.add(Figure(Path(eps_figures[dim].path), eps_figures[dim].title))
     doc.add(Heading("The gradient of a linear field", 3))
     doc.add(Paragraph(
