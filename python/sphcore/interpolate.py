@@ -571,7 +571,7 @@ def interpolate(
     ((M, D)); see the module documentation for the options. Returns (M,) or (M, F)."""
     return _interpolator(positions, h, kernel, box, h_mode).interpolate(
         values,
-        require_query_points("at", at, require_points("positions", positions).shape[1]),
+        at,
         volumes=volumes,
         masses=masses,
         densities=densities,
@@ -607,7 +607,7 @@ def gradient(
     or ``"linear"``. Returns (M, D) for ``values`` of shape (N,), (M, F, D) for (N, F)."""
     return _interpolator(positions, h, kernel, box, h_mode).gradient(
         values,
-        require_query_points("at", at, require_points("positions", positions).shape[1]),
+        at,
         volumes=volumes,
         masses=masses,
         densities=densities,

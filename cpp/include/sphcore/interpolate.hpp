@@ -465,17 +465,18 @@ class NeighbourSum {
         k_first = detail::clamped_index(std::ceil((lo[0] - reach - x0) / L));
         k_last = detail::clamped_index(std::floor((lo[0] + extent0 + reach - x0) / L));
       }
-      for_each_image(x0, reach, box_.length[0], lo[0], spacing[0], shape[0], k_first, k_last, [&](Index k) {
+      ImageWalk images(x0, reach, box_.length[0], lo[0], spacing[0], shape[0], k_first, k_last);
+      for (Index k; images.next(k);) {
         const double shift = box_.periodic(0) ? double(k) * box_.length[0] : 0.0;
         const double pos = x0 + shift;
-        if (pos + reach < lo[0] - spacing[0] || pos - reach > lo[0] + extent0 + spacing[0]) return;
+        if (pos + reach < lo[0] - spacing[0] || pos - reach > lo[0] + extent0 + spacing[0]) continue;
         const double cell = std::floor((pos - lo[0]) / spacing[0]);
         const Index point = static_cast<Index>(std::max(0.0, std::min(double(shape[0] - 1), cell)));
         entry_particle.push_back(s);
         entry_shift.push_back(shift);
         entry_bucket.push_back(point / run);
         ++bucket_start[point / run + 1];
-      });
+      }
     }
     for (Index b = 0; b < tasks; ++b) bucket_start[b + 1] += bucket_start[b];
     std::vector<Index> entries(entry_particle.size());
@@ -559,8 +560,8 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
       k_last = detail::clamped_index(std::floor((top + extent - p.position[Axis]) / length));
     }
     const Index limit_lo = Axis == 0 ? p0 : 0, limit_hi = Axis == 0 ? p1 - 1 : shape[Axis] - 1;
-    for_each_image(p.position[Axis], extent, length, lo[Axis], spacing[Axis], shape[Axis], k_first, k_last,
-                   [&](Index k) {
+    ImageWalk images(p.position[Axis], extent, length, lo[Axis], spacing[Axis], shape[Axis], k_first, k_last);
+    for (Index k; images.next(k);) {
       const double c = p.position[Axis] + (k != 0 ? double(k) * length : 0.0);
       // Point indices whose centre may lie within `extent` of c (one spare on each side; the
       // kernel is zero beyond its support).
@@ -568,7 +569,7 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
       // margin of reach2, and the kernel is zero beyond its support anyway).
       const double from = (c - extent - lo[Axis]) / spacing[Axis] - 0.5;
       const double to = (c + extent - lo[Axis]) / spacing[Axis] - 0.5;
-      if (!(from <= double(limit_hi) && to >= double(limit_lo))) return;
+      if (!(from <= double(limit_hi) && to >= double(limit_lo))) continue;
       const Index i0 = from <= double(limit_lo) ? limit_lo : detail::ceil_index(from);
       const Index i1 = to >= double(limit_hi) ? limit_hi : detail::floor_index(to);
       if constexpr (Axis + 1 < D) {
@@ -614,31 +615,41 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
           }
         }
       }
-    });
+    }
   }
 
-  // Calls visit(k) for the periodic images k, in increasing order within [k_first, k_last], of a
-  // coordinate x whose `reach` may touch a grid point lo + (i + 1/2) spacing, i in [0, count).
-  // When the images outnumber the grid points (bounds much wider than the box), only the images
-  // near each grid point are visited, so the work follows the grid and not the bounds; otherwise
-  // every image is (the caller skips those that touch nothing).
-  template <class Visit>
-  static void for_each_image(double x, double reach, double length, double lo, double spacing, Index count,
-                             Index k_first, Index k_last, Visit&& visit) {
-    if (!(length > 0) || k_last - k_first <= count + 2) {
-      for (Index k = k_first; k <= k_last; ++k) visit(k);
-      return;
+  // The periodic images k, in increasing order within [k_first, k_last], of a coordinate x whose
+  // `reach` may touch a grid point lo + (i + 1/2) spacing, i in [0, count): `for (Index k;
+  // walk.next(k);)`. When the images outnumber the grid points (bounds much wider than the box),
+  // only the images near each grid point are visited, so the work follows the grid and not the
+  // bounds; otherwise every image is (the caller skips those that touch nothing).
+  struct ImageWalk {
+    ImageWalk(double x, double reach, double length, double lo, double spacing, Index count, Index k_first,
+              Index k_last)
+        : x_(x), margin_(reach * (1 + 1e-12)), length_(length), lo_(lo), spacing_(spacing), count_(count),
+          next_(k_first), last_(k_last), window_(k_first - 1),
+          per_point_(length > 0 && k_last - k_first > count + 2) {}
+    bool next(Index& k) {
+      if (!per_point_) {
+        if (next_ > last_) return false;
+        k = next_++;
+        return true;
+      }
+      while (next_ > window_) {  // the window of the next grid point
+        if (point_ >= count_) return false;
+        const double g = lo_ + (double(point_++) + 0.5) * spacing_;
+        next_ = std::max(next_, detail::clamped_index(std::ceil((g - margin_ - x_) / length_)));
+        window_ = std::min(last_, detail::clamped_index(std::floor((g + margin_ - x_) / length_)));
+      }
+      k = next_++;
+      return true;
     }
-    const double margin = reach * (1 + 1e-12);
-    Index done = k_first - 1;  // every image up to here has been visited
-    for (Index i = 0; i < count; ++i) {
-      const double g = lo + (double(i) + 0.5) * spacing;
-      const Index a = std::max(done + 1, detail::clamped_index(std::ceil((g - margin - x) / length)));
-      const Index b = std::min(k_last, detail::clamped_index(std::floor((g + margin - x) / length)));
-      for (Index k = a; k <= b; ++k) visit(k);
-      done = std::max(done, b);
-    }
-  }
+
+   private:
+    double x_, margin_, length_, lo_, spacing_;
+    Index count_, next_, last_, window_, point_ = 0;
+    bool per_point_;
+  };
 
   static constexpr bool kCellGrid = std::is_same_v<Search, CellGrid<D>>;
 
