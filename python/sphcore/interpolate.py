@@ -184,13 +184,14 @@ class Interpolator:
         return f"sphcore.Interpolator(n={self.n}, dim={self.dim}, kernel={self._kernel!r}, h_mode={self._h_mode!r})"
 
     # -- shared argument handling -------------------------------------------------------------
-    def _scaled(self, name: str, points: FloatArray) -> FloatArray:
-        """Points in units of 2**shift, wrapped into the box on periodic axes (a new array)."""
-        scaled = np.ldexp(points, -self._shift)
-        if not np.all(np.isfinite(scaled)):
+    def _scaled(self, name: str, points: FloatArray, *, in_place: bool = False) -> FloatArray:
+        """Points in units of 2**shift, wrapped into the box on periodic axes (a new array, or
+        `points` itself when it is a copy of our own)."""
+        scaled = np.ldexp(points, -self._shift, out=points if in_place else None)
+        if self._shift < 0 and not np.all(np.isfinite(scaled)):  # only growing can overflow
             raise ValueError(
-                f"`{name}` are too large for the smoothing lengths: coordinates up to "
-                f"{float(np.max(np.abs(points))):g} with h from {float(np.min(self._h, initial=np.inf)):g}"
+                f"`{name}` are too large for the smoothing lengths: coordinates over about 1e300 times "
+                f"the smoothing length, with h from {float(np.min(self._h, initial=np.inf)):g}"
             )
         for axis in np.flatnonzero(self._box > 0):
             length = np.ldexp(self._box[axis], -self._shift)
@@ -206,7 +207,7 @@ class Interpolator:
         """Query points in scaled units; the particles themselves for None."""
         if at is None:
             return self._scaled_positions, True
-        return self._scaled("at", require_query_points("at", at, self.dim)), False
+        return self._scaled("at", require_query_points("at", at, self.dim), in_place=True), False
 
     def _h_query(self, h_query: ArrayLike | None, m: int, at_particles: bool) -> FloatArray:
         """Query smoothing lengths in scaled units."""

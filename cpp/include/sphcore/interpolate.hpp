@@ -559,17 +559,31 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
       k_first = detail::clamped_index(std::ceil((lo[Axis] - extent - p.position[Axis]) / length));
       k_last = detail::clamped_index(std::floor((top + extent - p.position[Axis]) / length));
     }
-    const Index limit_lo = Axis == 0 ? p0 : 0, limit_hi = Axis == 0 ? p1 - 1 : shape[Axis] - 1;
+    if (k_first == k_last) {  // one image (always on open axes): no walk
+      scatter_image<Axis>(kernel, p, grid, lo, spacing, shape, p0, p1, nf, used, base, values, sums, extent,
+                          p.position[Axis] + (k_first != 0 ? double(k_first) * length : 0.0));
+      return;
+    }
     ImageWalk images(p.position[Axis], extent, length, lo[Axis], spacing[Axis], shape[Axis], k_first, k_last);
-    for (Index k; images.next(k);) {
-      const double c = p.position[Axis] + (k != 0 ? double(k) * length : 0.0);
-      // Point indices whose centre may lie within `extent` of c (one spare on each side; the
-      // kernel is zero beyond its support).
+    for (Index k; images.next(k);)
+      scatter_image<Axis>(kernel, p, grid, lo, spacing, shape, p0, p1, nf, used, base, values, sums, extent,
+                          p.position[Axis] + (k != 0 ? double(k) * length : 0.0));
+  }
+
+  // The grid points of axis Axis within `extent` of the image coordinate c, and below them the
+  // later axes (scatter_axis).
+  template <int Axis, class Kernel>
+  void scatter_image(const Kernel& kernel, const ScatterParticle& p, const std::array<const double*, D>& grid,
+                     const std::array<double, D>& lo, const std::array<double, D>& spacing,
+                     const std::array<Index, D>& shape, Index p0, Index p1, Index nf, double used, Index base,
+                     double* values, double* sums, double extent, double c) const {
+    const Index limit_lo = Axis == 0 ? p0 : 0, limit_hi = Axis == 0 ? p1 - 1 : shape[Axis] - 1;
+    {
       // The point indices i with |lo + (i + 1/2) spacing - c| <= extent (the extent carries the
       // margin of reach2, and the kernel is zero beyond its support anyway).
       const double from = (c - extent - lo[Axis]) / spacing[Axis] - 0.5;
       const double to = (c + extent - lo[Axis]) / spacing[Axis] - 0.5;
-      if (!(from <= double(limit_hi) && to >= double(limit_lo))) continue;
+      if (!(from <= double(limit_hi) && to >= double(limit_lo))) return;
       const Index i0 = from <= double(limit_lo) ? limit_lo : detail::ceil_index(from);
       const Index i1 = to >= double(limit_hi) ? limit_hi : detail::floor_index(to);
       if constexpr (Axis + 1 < D) {
