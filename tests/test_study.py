@@ -226,7 +226,7 @@ def test_convergence_axes_label_three_or_more_h_ticks(report: tuple[Path, dict[s
 
 
 def test_log_ticks() -> None:
-    from sphcore.analysis.study import log_ticks
+    from sphcore.analysis.report import log_ticks
 
     assert log_ticks(1e-3, 1.0) == [1e-3, 1e-2, 1e-1, 1.0]
     for low, high in ((0.011, 0.06), (0.03, 0.05), (0.0012, 0.0031), (0.5, 4.0)):
