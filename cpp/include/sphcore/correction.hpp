@@ -122,6 +122,8 @@ class PairRecords {
   void start(std::int64_t fields) {
     stride_ = 2 * D + 2 + fields;
     size_ = 0;
+    heaviest_ = 0;
+    heaviest_weight_ = -1;
   }
   double* add() {  // room for one pair
     const std::size_t need = static_cast<std::size_t>((size_ + 1) * stride_);
@@ -135,15 +137,22 @@ class PairRecords {
     r[D] = w;
     for (int a = 0; a < D; ++a) r[D + 1 + a] = g[a];
     r[2 * D + 1] = V;
+    if (V * w > heaviest_weight_) {  // the first of equals
+      heaviest_weight_ = V * w;
+      heaviest_ = size_ - 1;
+    }
     return r + 2 * D + 2;
   }
+  /// The pair with the largest V_j W_j (the first of equals).
+  std::int64_t heaviest() const { return heaviest_; }
   std::int64_t size() const { return size_; }
   std::int64_t fields() const { return stride_ - (2 * D + 2); }
   const double* operator[](std::int64_t k) const { return data_.data() + k * stride_; }
 
  private:
   std::vector<double> data_;
-  std::int64_t stride_ = 0, size_ = 0;
+  std::int64_t stride_ = 0, size_ = 0, heaviest_ = 0;
+  double heaviest_weight_ = -1;
 };
 
 /// The centred moments of the corrections (see the header comment), all divided by s0.
@@ -166,10 +175,7 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
   // The anchor: the heaviest pair (largest V_j W_j, the first of equals). The centroid's offset
   // from it is then a sum of lighter pairs' separations, and the centred separation of the pair
   // that weighs most is accurate to its last bit.
-  std::int64_t heaviest = 0;
-  for (std::int64_t k = 1; k < n; ++k)
-    if (pairs[k][2 * D + 1] * pairs[k][D] > pairs[heaviest][2 * D + 1] * pairs[heaviest][D]) heaviest = k;
-  const Eigen::Map<const Vector<double, D>> anchor(pairs[heaviest]);
+  const Eigen::Map<const Vector<double, D>> anchor(pairs[pairs.heaviest()]);
   Vector<double, D> offset = Vector<double, D>::Zero();  // sum V W (d - anchor)
   for (std::int64_t k = 0; k < n; ++k) {
     const double* r = pairs[k];

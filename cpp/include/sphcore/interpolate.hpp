@@ -147,6 +147,7 @@ inline int usable_threads(int requested) {
 class Interrupt {
  public:
   static constexpr std::chrono::milliseconds kInterval{20};
+  static constexpr unsigned kUnitsPerClock = 8;  // a unit is at least a query: ~1 us or more
 
   template <class StopFn>
   explicit Interrupt(StopFn& should_stop)
@@ -158,6 +159,7 @@ class Interrupt {
 #ifdef _OPENMP
     if (omp_get_thread_num() != 0) return;
 #endif
+    if (++units_ % kUnitsPerClock != 0) return;  // the clock only every few units
     const auto now = std::chrono::steady_clock::now();
     if (now - last_ < kInterval) return;
     last_ = now;
@@ -168,6 +170,7 @@ class Interrupt {
   void* function_;
   bool (*call_)(void*);
   std::chrono::steady_clock::time_point last_;
+  unsigned units_ = 0;  // thread 0's units so far
   std::atomic<bool> stopped_{false};
 };
 
@@ -2175,15 +2178,15 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         const CentredMoments<D> c = centred_moments<D>(acc.pairs, acc.s0, acc.s1, linear, acc.a1);
         if (linear) {
           const double spread = c.covariance.trace();
+          const Eigen::Matrix<double, D, D> unit = c.covariance / spread;  // trace 1
           if (spread > 0) {
-            const Eigen::Matrix<double, D, D> unit = c.covariance / spread;
             const Vector<double, D> lambda = symmetric_eigenvalues<D>(unit);
             if (lambda(0) > kRankTolerance)
               condition = (1.0 + c.centroid.squaredNorm() / spread) / lambda(0);
           }
           use_shepard = !(condition <= req.max_condition);
           if (!use_shepard) {
-            const Eigen::LDLT<Eigen::Matrix<double, D, D>> solver(c.covariance / spread);
+            const Eigen::LDLT<Eigen::Matrix<double, D, D>> solver(unit);
             for (Index f = 0; f < nf; ++f) {
               const Vector<double, D> g = solver.solve(Eigen::Map<const Vector<double, D>>(acc.a1 + f * D)) / spread;
               if (values) values[f] = acc.a0[f] / acc.s0 - g.dot(c.centroid);
