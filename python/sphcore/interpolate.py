@@ -319,20 +319,33 @@ class Interpolator:
             bound,
             threads,
         )
-        # Back to physical units: the fields and volumes were divided by 2**exponent, kernel values
-        # in scaled units are 2**(shift D) times the physical ones, their gradients 2**shift more.
-        # Shepard and corrected results are ratios, free of the volumes' and the kernel's scales.
         ratio = normalize or correction is not None
-        sums = 0 if ratio else volume_exponent - self._shift * self.dim
         if vals is not None:
-            vals = np.ldexp(vals, field_exponents[None, :] + sums)
+            vals = self._physical(vals, field_exponents, None if ratio else volume_exponent)
         if grads is not None:
-            grads = np.ldexp(grads, field_exponents[None, :, None] + (sums - self._shift))
+            grads = self._physical(grads, field_exponents, None if ratio else volume_exponent, gradient=True)
         if not diagnostics:
             return vals, grads, None
         assert count is not None and ksum is not None and cond is not None
-        ksum = np.ldexp(ksum, volume_exponent - self._shift * self.dim)
+        ksum = self._physical(ksum, np.zeros(1, dtype=np.int64), volume_exponent)
         return vals, grads, Diagnostics(count, ksum, cond)
+
+    def _physical(
+        self, sums: FloatArray, field_exponents: NDArray[np.int64], volume_exponent: int | None,
+        *, gradient: bool = False,
+    ) -> FloatArray:
+        """Sums of the scaled inputs (M, F) or gradients (M, F, D) back in physical units (in place).
+
+        The fields and volumes were divided by 2**exponent; kernel values in scaled units are
+        2**(shift D) times the physical ones and their gradients 2**shift more. Shepard and
+        corrected results (``volume_exponent=None``) are ratios, free of the volumes' and the
+        kernel's scales."""
+        exponent = field_exponents.reshape((1, -1) + (1,) * (sums.ndim - 2)) if sums.ndim > 1 else 0
+        if volume_exponent is not None:
+            exponent = exponent + volume_exponent - self._shift * self.dim
+        if gradient:
+            exponent = exponent - self._shift
+        return np.ldexp(sums, exponent, out=sums)
 
     def _evaluate(
         self,
@@ -537,8 +550,7 @@ class Interpolator:
             normalize,
             self._workers_of(workers),
         )
-        sums = 0 if normalize else volume_exponent - self._shift * self.dim
-        grid = np.ldexp(grid, field_exponents[None, :] + sums)
+        grid = self._physical(grid, field_exponents, None if normalize else volume_exponent)
         return grid.reshape(counts) if fields.ndim == 1 else grid.reshape(counts + (nf,))
 
 
