@@ -200,3 +200,29 @@ TEST_SUITE("interpolate") {
     CHECK((done || asked >= 1));
   }
 }
+
+TEST_SUITE("interpolate") {
+  TEST_CASE("query points far outside a periodic box are wrapped into it") {
+    std::mt19937_64 rng(17);
+    const Problem<2> p = make_problem<2>(300, 40, true, true, rng);
+    const sphcore::M4<double> k;
+    const sphcore::NeighbourSum<2> engine(p.x, p.h, 2.0, p.box);
+    sphcore::PointsMatrix<double, 2> inside(40, 2), far(40, 2);
+    for (int i = 0; i < 40; ++i)
+      for (int a = 0; a < 2; ++a) {
+        // On a grid of 2^-40, so that whole periods away is exact.
+        inside(i, a) = std::ldexp(std::round(std::ldexp(p.at(i, a) - std::floor(p.at(i, a)), 40)), -40);
+        if (inside(i, a) >= 1.0) inside(i, a) = 0.0;
+        far(i, a) = inside(i, a) + (i % 2 ? 4096.0 : -7.0);
+      }
+    std::vector<double> near_values(80), far_values(80);
+    sphcore::InterpolationOutput out;
+    sphcore::InterpolationRequest request;
+    request.smoothing = sphcore::SmoothingMode::particle;
+    out.values = near_values.data();
+    REQUIRE(engine.evaluate(k, p.A, p.V, inside, Eigen::VectorXd(0), request, out, [] { return false; }));
+    out.values = far_values.data();
+    REQUIRE(engine.evaluate(k, p.A, p.V, far, Eigen::VectorXd(0), request, out, [] { return false; }));
+    for (int t = 0; t < 80; ++t) CHECK(far_values[t] == near_values[t]);  // the same points after wrapping
+  }
+}

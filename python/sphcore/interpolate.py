@@ -185,22 +185,14 @@ class Interpolator:
 
     # -- shared argument handling -------------------------------------------------------------
     def _scaled(self, name: str, points: FloatArray, *, in_place: bool = False) -> FloatArray:
-        """Points in units of 2**shift, wrapped into the box on periodic axes (a new array, or
-        `points` itself when it is a copy of our own)."""
+        """Points in units of 2**shift (a new array, or `points` itself when it is a copy of our
+        own). The engine wraps query points into the box on periodic axes."""
         scaled = np.ldexp(points, -self._shift, out=points if in_place else None)
         if self._shift < 0 and not np.all(np.isfinite(scaled)):  # only growing can overflow
             raise ValueError(
                 f"`{name}` are too large for the smoothing lengths: coordinates over about 1e300 times "
                 f"the smoothing length, with h from {float(np.min(self._h, initial=np.inf)):g}"
             )
-        for axis in np.flatnonzero(self._box > 0):
-            length = np.ldexp(self._box[axis], -self._shift)
-            column = scaled[:, axis]
-            outside = (column < 0) | (column >= length)
-            if outside.any():
-                wrapped = np.mod(column[outside], length)
-                wrapped[wrapped >= length] = 0.0  # a tiny negative coordinate rounds up to L
-                column[outside] = wrapped
         return scaled
 
     def _at(self, at: ArrayLike | None) -> tuple[FloatArray, bool]:

@@ -1,7 +1,7 @@
 // SPH summation interpolation at arbitrary points.
 //
 // For particles x_j (#N by D) with volumes V_j (#N) and fields A_j (#N by F), at query points y_i
-// (#M by D):
+// (#M by D; on periodic axes anywhere, wrapped into the box first):
 //   values     A(y) = sum_j V_j A_j W(y - x_j, h)                       (#M by F)
 //   gradients  grad A(y) = sum_j V_j A_j grad_y W(y - x_j, h)           (#M by F by D, row-major)
 // optionally Shepard-normalised or corrected (correction.hpp), with per-point diagnostics: the
@@ -304,13 +304,20 @@ class NeighbourSum {
     if (fields.rows() != n || volumes.size() != n)
       throw std::invalid_argument("fields and volumes must have one row per particle");
     SmoothingMode mode = request.smoothing;
+    // Query points outside the box on a periodic axis are wrapped into [0, L) first (into a
+    // copy), so the search sees each at its image in the box however far outside it was given.
+    PointsMatrix<double, D> wrapped;
+    const bool wrap = outside_box(at);
+    if (wrap) wrapped = wrapped_into_box(at);
+    const PointsRef<double, D> points = wrap ? PointsRef<double, D>(wrapped) : at;
     // Scatter with one h for all particles is the constant-h case.
     const Eigen::Matrix<double, 1, 1> particle_h(h_constant_);
     if (mode == SmoothingMode::particle && constant_h_) {
       mode = SmoothingMode::query;
-      return evaluate_in(kernel, fields, volumes, at, ColumnRef<double>(particle_h), mode, request, out, should_stop);
+      return evaluate_in(kernel, fields, volumes, points, ColumnRef<double>(particle_h), mode, request, out,
+                         should_stop);
     }
-    return evaluate_in(kernel, fields, volumes, at, h_query, mode, request, out, should_stop);
+    return evaluate_in(kernel, fields, volumes, points, h_query, mode, request, out, should_stop);
   }
 
  private:
@@ -537,6 +544,28 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
 
  private:
   double particle_h(Index s) const { return constant_h_ ? h_constant_ : sorted_h_[s]; }
+
+  bool outside_box(PointsRef<double, D> at) const {
+    for (int a = 0; a < D; ++a) {
+      if (!box_.periodic(a)) continue;
+      for (Index i = 0; i < at.rows(); ++i)
+        if (!(at(i, a) >= 0 && at(i, a) < box_.length[a])) return true;
+    }
+    return false;
+  }
+  PointsMatrix<double, D> wrapped_into_box(PointsRef<double, D> at) const {
+    PointsMatrix<double, D> points = at;
+    for (int a = 0; a < D; ++a) {
+      if (!box_.periodic(a)) continue;
+      const double L = box_.length[a];
+      for (Index i = 0; i < points.rows(); ++i) {
+        double r = std::fmod(points(i, a), L);  // exact
+        if (r < 0) r += L;
+        points(i, a) = r < L ? r : 0.0;  // a tiny negative r rounds up to L
+      }
+    }
+    return points;
+  }
 
   struct ScatterParticle {
     Point position;
