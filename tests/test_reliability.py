@@ -295,7 +295,9 @@ def test_bool_arrays_are_rejected(argument):
 # -- 11. interrupts wait for slow chunks ----------------------------------------------------------
 SLOW_CALL = textwrap.dedent(
     """
-    import sys, numpy as np, sphcore
+    import signal, sys, numpy as np, sphcore
+    # A shell starts background jobs with SIGINT ignored, and Python keeps that: restore it.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     rng = np.random.default_rng(11)
     x = rng.random((200_000, 3))
     h = np.full(len(x), 0.1)  # ~6,700 neighbours per point: seconds for values, minutes for linear
@@ -323,7 +325,11 @@ def test_ctrl_c_stops_a_call_with_one_slow_particle_promptly(options):
     time.sleep(1.0)  # well inside the call, which takes minutes
     sent = time.perf_counter()
     process.send_signal(signal.SIGINT)
-    output, _ = process.communicate(timeout=60)
+    try:
+        output, _ = process.communicate(timeout=60)
+    finally:
+        process.kill()  # never left running after a failure
+        process.wait()
     stopped = time.perf_counter() - sent
     assert "interrupted" in output and process.returncode == 3
     assert stopped < 1.5, f"took {stopped:.2f} s to stop"
