@@ -27,8 +27,8 @@ sphcore's (x numba: > 1 means sphcore is faster):
 
 AVX2 only for numba: numba reads NUMBA_CPU_NAME when it is imported, so either run
 ``NUMBA_CPU_NAME=haswell python benchmarks/real_data.py`` or pass ``--numba-cpu haswell``, which
-re-executes the script in a subprocess with the variable set. (sphcore's own AVX-512 loops are
-switched off with SPHCORE_NO_AVX512=1, likewise before import.)
+re-executes the script in a subprocess with the variable set. (sphcore's own instruction set is
+capped with SPHCORE_SIMD=portable|avx2|avx512, likewise before import.)
 """
 
 from __future__ import annotations

@@ -139,9 +139,11 @@ def test_line_loop_identical_for_any_workers(options):
         np.testing.assert_array_equal(other, results[0])
 
 
-_PORTABLE_SCRIPT = """
+_SIMD_SETS = ("portable", "avx2", "avx512")
+
+_CAPPED_SCRIPT = """
 import sys, numpy as np, sphcore
-assert sphcore.vector_loops == "portable", sphcore.vector_loops
+assert sphcore.vector_loops == sys.argv[3], (sphcore.vector_loops, sys.argv[3])
 data = np.load(sys.argv[1])
 out = {}
 for name in ("m4", "wendland_c4"):
@@ -157,16 +159,29 @@ for name in ("m4", "wendland_c4"):
             data["x"], data["f"], data["h"], data["at"], kernel=name, volumes=data["v"], box=box,
             h_mode="gather", h_query=data["hq"],
         )
+        out[key + "-scatter"] = sphcore.interpolate(
+            data["x"], data["f"], data["h"], data["at"], kernel=name, volumes=data["v"], box=box
+        )
+        out[key + "-symmetric"] = sphcore.interpolate(
+            data["x"], data["f"], data["h"], data["at"], kernel=name, volumes=data["v"], box=box,
+            h_mode="symmetric", h_query=data["hq"],
+        )
 np.savez(sys.argv[2], **out)
 """
 
 
-def test_vector_and_portable_loops_agree(tmp_path):
-    # The portable loops, selected in a fresh process by SPHCORE_NO_AVX512, against this process's
-    # loops (the AVX-512 ones where the CPU has them): equal to a few units in the last place.
+@pytest.mark.parametrize("simd", _SIMD_SETS)
+def test_every_instruction_set_agrees_with_this_process(tmp_path, simd):
+    # Each instruction set the CPU has, selected in a fresh process by SPHCORE_SIMD, against this
+    # process's (the best the CPU has): equal to a few units in the last place.
     import os
     import subprocess
     import sys
+
+    from sphcore import _core
+
+    if _SIMD_SETS.index(simd) > _SIMD_SETS.index(_core.simd_available):
+        pytest.skip(f"this CPU has {_core.simd_available} at most")
 
     rng = np.random.default_rng(5)
     x = rng.uniform(0.0, 1.0, (3000, 3))
@@ -179,26 +194,26 @@ def test_vector_and_portable_loops_agree(tmp_path):
         hq=rng.uniform(0.05, 0.08, 4000),
     )
     np.savez(tmp_path / "in.npz", **data)
-    env = dict(os.environ, SPHCORE_NO_AVX512="1")
+    env = dict(os.environ, SPHCORE_SIMD=simd)
     subprocess.run(
-        [sys.executable, "-c", _PORTABLE_SCRIPT, str(tmp_path / "in.npz"), str(tmp_path / "out.npz")],
+        [sys.executable, "-c", _CAPPED_SCRIPT, str(tmp_path / "in.npz"), str(tmp_path / "out.npz"), simd],
         check=True,
         env=env,
     )
-    portable = np.load(tmp_path / "out.npz")
+    capped = np.load(tmp_path / "out.npz")
     for name in ("m4", "wendland_c4"):
         for box in (None, 1.0):
             key = f"{name}-{box}"
             common = dict(kernel=name, volumes=data["v"], box=box)
             np.testing.assert_allclose(
                 sphcore.interpolate(x, data["f"], 0.07, data["at"], **common),
-                portable[key],
+                capped[key],
                 rtol=1e-13,
                 atol=1e-15,
             )
             np.testing.assert_allclose(
                 sphcore.interpolate(x, data["f"], 0.07, data["at"], normalize=True, **common),
-                portable[key + "-shepard"],
+                capped[key + "-shepard"],
                 rtol=1e-13,
                 atol=1e-15,
             )
@@ -206,7 +221,32 @@ def test_vector_and_portable_loops_agree(tmp_path):
                 sphcore.interpolate(
                     x, data["f"], data["h"], data["at"], h_mode="gather", h_query=data["hq"], **common
                 ),
-                portable[key + "-gather"],
+                capped[key + "-gather"],
                 rtol=1e-13,
                 atol=1e-15,
             )
+            np.testing.assert_allclose(
+                sphcore.interpolate(x, data["f"], data["h"], data["at"], **common),
+                capped[key + "-scatter"],
+                rtol=1e-13,
+                atol=1e-15,
+            )
+            np.testing.assert_allclose(
+                sphcore.interpolate(
+                    x, data["f"], data["h"], data["at"], h_mode="symmetric", h_query=data["hq"], **common
+                ),
+                capped[key + "-symmetric"],
+                rtol=1e-13,
+                atol=1e-15,
+            )
+
+
+def test_an_unknown_instruction_set_fails_the_import_naming_it():
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, SPHCORE_SIMD="sse9")
+    run = subprocess.run([sys.executable, "-c", "import sphcore"], env=env, capture_output=True, text=True)
+    assert run.returncode != 0
+    assert "SPHCORE_SIMD must be portable, avx2 or avx512 (or unset), got 'sse9'" in run.stderr

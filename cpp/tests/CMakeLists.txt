@@ -1,10 +1,12 @@
 # C++ tests of the headers (doctest, from Debian's doctest-dev or any CMake package of it), run
-# by ctest. The interpolation tests run twice: with the loops chosen at run time and with the
-# portable loops forced (SPHCORE_NO_AVX512=1), each against a brute-force sum.
+# by ctest. The interpolation tests run with the instruction set chosen at run time and again
+# with each lower one forced by SPHCORE_SIMD (portable, avx2), each against a brute-force sum;
+# test_lanes.cpp also compares every set the CPU has with the portable one in one process.
 find_package(doctest REQUIRED)
 find_package(OpenMP COMPONENTS CXX)
 
-add_executable(sphcore_tests main.cpp test_kernels.cpp test_search.cpp test_corrections.cpp test_interpolate.cpp)
+add_executable(sphcore_tests main.cpp test_kernels.cpp test_search.cpp test_corrections.cpp test_interpolate.cpp
+                              test_lanes.cpp)
 target_link_libraries(sphcore_tests PRIVATE sphcore::sphcore doctest::doctest)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(sphcore_tests PRIVATE OpenMP::OpenMP_CXX)
@@ -16,5 +18,7 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 
 add_test(NAME sphcore_tests COMMAND sphcore_tests)
-add_test(NAME sphcore_tests_portable_loops COMMAND sphcore_tests --test-suite=interpolate)
-set_tests_properties(sphcore_tests_portable_loops PROPERTIES ENVIRONMENT "SPHCORE_NO_AVX512=1")
+foreach(simd portable avx2)
+  add_test(NAME sphcore_tests_${simd}_loops COMMAND sphcore_tests --test-suite=interpolate,lanes)
+  set_tests_properties(sphcore_tests_${simd}_loops PROPERTIES ENVIRONMENT "SPHCORE_SIMD=${simd}")
+endforeach()

@@ -17,8 +17,10 @@ PYBIND11_MODULE(_core, m) {
 #else
   m.attr("has_openmp") = false;
 #endif
-  // Read once, at import: SPHCORE_NO_AVX512 set before then selects the portable loops.
+  // Read once, at import: SPHCORE_SIMD set before then caps the instruction set (a value other
+  // than portable, avx2 or avx512 fails the import with a ValueError naming it).
   m.attr("vector_loops") = sphcore::vector_loops();
+  m.attr("simd_available") = sphcore::simd_name(sphcore::detail::simd_available());
   register_kernels(m);
   register_interpolate(m);
 }

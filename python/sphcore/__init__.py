@@ -36,8 +36,9 @@ from .kernels import Kernel, KernelSpec, kernel, kernel_catalogue, kernel_names
 
 __version__: str = _core.__version__
 has_openmp: bool = bool(_core.has_openmp)
-#: The version of the hot loops in use: "avx512" (chosen at import on x86-64 CPUs with AVX-512F;
-#: set SPHCORE_NO_AVX512=1 before importing to opt out) or "portable".
+#: The instruction set of the pair loops: "avx512", "avx2" (x86-64 CPUs with AVX-512F, or AVX2
+#: and FMA, chosen at import) or "portable". SPHCORE_SIMD=portable|avx2|avx512 in the environment
+#: before importing caps it.
 vector_loops: str = str(_core.vector_loops)
 
 __all__ = [

@@ -8,6 +8,7 @@ from numpy.typing import NDArray
 __version__: str
 has_openmp: bool
 vector_loops: str
+simd_available: str
 
 class Kernel:
     def __init__(self, name: str, params: dict[str, float] = ...) -> None: ...

@@ -32,11 +32,12 @@
 //
 // Speed: the value loops are written to vectorise; with GCC or Clang compile with OpenMP (or
 // -fopenmp-simd) and -fno-math-errno -fno-trapping-math, which allow it without changing any
-// computed value. With GCC on x86-64 the hot loops also have AVX-512 versions, chosen at run
-// time (SPHCORE_NO_DISPATCH turns them off); they take |y - x_j| from a refined reciprocal
-// square root, so their results differ from the portable loops' by a few units in the last
-// place, never with the thread count. SPHCORE_NO_AVX512 set in the environment selects the
-// portable loops; vector_loops() says which run. With one smoothing length for all queries,
+// computed value. The pair loops are written once over lanes (pairs/lanes.hpp) and run with the
+// instruction set chosen once per call: AVX-512 or AVX2 with FMA where the CPU has them (with GCC
+// on x86-64; SPHCORE_NO_DISPATCH turns the dispatch off), else the portable lanes. Their results
+// differ by a few units in the last place, never with the thread count. SPHCORE_SIMD in the
+// environment caps the set (portable, avx2, avx512); vector_loops() says which runs. With one
+// smoothing length for all queries,
 // values and gradients take the line loop (values_line): the candidates of each slab of cells
 // are copied once and shared.
 #pragma once
@@ -62,6 +63,7 @@
 
 #include "sphcore/correction.hpp"
 #include "sphcore/kernels.hpp"
+#include "sphcore/pairs/lanes.hpp"
 #include "sphcore/search/cell_grid.hpp"
 #include "sphcore/search/levelled_grid.hpp"
 #include "sphcore/types.hpp"
@@ -80,22 +82,6 @@
 #define SPHCORE_SIMD
 #endif
 
-// Run-time dispatch of the pair loops to AVX-512 on x86-64 with GCC (the build itself stays
-// portable). The compiler does not contract there (the generic kernel code rounds as in the
-// portable loops); the hand-written loops use fused multiply-adds and a refined reciprocal square
-// root, so the two versions agree to a few units in the last place. SPHCORE_NO_DISPATCH turns
-// the dispatch off.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(SPHCORE_NO_DISPATCH)
-#define SPHCORE_X86_DISPATCH 1
-#include <immintrin.h>
-#define SPHCORE_TARGET_AVX512 __attribute__((target("avx512f"), optimize("fp-contract=off")))
-#endif
-#if defined(__GNUC__)
-#define SPHCORE_ALWAYS_INLINE inline __attribute__((always_inline))
-#else
-#define SPHCORE_ALWAYS_INLINE inline
-#endif
-
 namespace sphcore {
 
 enum class SmoothingMode { query, particle, symmetric };
@@ -110,6 +96,9 @@ struct InterpolationRequest {
   SmoothingMode smoothing = SmoothingMode::particle;
   double max_condition = 1e10;  // above it a correction falls back to Shepard
   int threads = 1;  // capped at the processors available
+  // The highest instruction set the pair loops may use (pairs/lanes.hpp): the call uses the
+  // lower of it and vector_loops(). Lets one process compare the sets.
+  Simd simd = Simd::avx512;
 };
 
 /// Caller-owned output buffers, row-major; a null pointer means "not wanted".
@@ -121,8 +110,8 @@ struct InterpolationOutput {
   double* condition = nullptr;       // #M
 };
 
-/// Which version of the hot loops runs: "avx512" (x86-64 with AVX-512F, built by GCC) or
-/// "portable". The two agree to a few units in the last place.
+/// Which instruction set the pair loops use (pairs/lanes.hpp): "avx512", "avx2" or "portable",
+/// the best the CPU has capped by SPHCORE_SIMD. They agree to a few units in the last place.
 inline const char* vector_loops();
 
 /// Number of threads OpenMP would use by default (1 without OpenMP).
@@ -180,18 +169,6 @@ class Interrupt {
   std::atomic<bool> stopped_{false};
 };
 
-#ifdef SPHCORE_X86_DISPATCH
-// Whether the AVX-512 loops run: the CPU has AVX-512F and the environment variable
-// SPHCORE_NO_AVX512 is unset or empty (read once; it lets the portable loops be checked on any
-// machine).
-inline bool has_avx512() {
-  static const bool yes = [] {
-    const char* off = std::getenv("SPHCORE_NO_AVX512");
-    return __builtin_cpu_supports("avx512f") && !(off && *off);
-  }();
-  return yes;
-}
-#endif
 
 // The kernel's f(q) in the point pair loops: the kernel's own, or for M4 the same arithmetic
 // written without branches (equal for every q >= 0: the missing terms are exact zeros), so that
@@ -257,15 +234,14 @@ struct Accumulator {
 
 }  // namespace detail
 
-inline const char* vector_loops() {
-#ifdef SPHCORE_X86_DISPATCH
-  if (detail::has_avx512()) return "avx512";
-#endif
-  return "portable";
-}
+inline const char* vector_loops() { return simd_name(detail::simd_selected()); }
 
 /// Particles binned once for many summations, by the neighbour search of search/levelled_grid.hpp
 /// (one cell grid per level of h).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"  // lanes passed between functions that are always inlined
+#endif
 template <int D>
 class NeighbourSum {
  public:
@@ -420,6 +396,7 @@ class NeighbourSum {
     }
     detail::Interrupt interrupt(should_stop);
     job.interrupt = &interrupt;
+    job.simd = std::min(detail::simd_selected(), request.simd);
     dispatch(kernel, moments, mode, job, query_order.data(), 0, m, detail::usable_threads(request.threads));
     return !interrupt.stopped();
   }
@@ -513,6 +490,7 @@ class NeighbourSum {
     }
 
     detail::Interrupt interrupt(should_stop);
+    const Simd simd = detail::simd_selected();
     {
       std::exception_ptr error;
 SPHCORE_OMP(parallel for schedule(dynamic, 1) num_threads(detail::usable_threads(threads)))
@@ -520,17 +498,20 @@ SPHCORE_OMP(parallel for schedule(dynamic, 1) num_threads(detail::usable_threads
         if (interrupt.stopped()) continue;
         try {
           const Index p0 = task * run, p1 = std::min(shape[0], p0 + run);
-          for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
-            const Index entry = entries[e];
-            const Index s = entry_particle[entry];
-            const double h = particle_h(s);
-            Point pos;
-            for (int a = 0; a < D; ++a) pos[a] = search_.coordinate(a)[s];
-            pos[0] += entry_shift[entry];
-            const ScatterParticle particle{pos, (R * h) * (R * h) * (1 + 1e-12), 1.0 / h,
-                                           sigma * detail::inverse_power<D>(h), weight[s], weighted.data() + s * nf};
-            scatter_axis<0>(kernel, particle, grid, lo, spacing, shape, p0, p1, nf, 0.0, Index(0), values, sums);
-          }
+          // The task compiled for the call's instruction set (its loops over grid points vectorise).
+          lanes::with_lanes(simd, [&](auto) {
+            for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
+              const Index entry = entries[e];
+              const Index s = entry_particle[entry];
+              const double h = particle_h(s);
+              Point pos;
+              for (int a = 0; a < D; ++a) pos[a] = search_.coordinate(a)[s];
+              pos[0] += entry_shift[entry];
+              const ScatterParticle particle{pos, (R * h) * (R * h) * (1 + 1e-12), 1.0 / h,
+                                             sigma * detail::inverse_power<D>(h), weight[s], weighted.data() + s * nf};
+              scatter_axis<0>(kernel, particle, grid, lo, spacing, shape, p0, p1, nf, 0.0, Index(0), values, sums);
+            }
+          });
           interrupt.poll();
         } catch (...) {
 SPHCORE_OMP(critical(sphcore_scatter_error))
@@ -753,6 +734,7 @@ SPHCORE_OMP(critical(sphcore_scatter_error))
     const double* sorted_at = nullptr;   // coordinates (D per query)
     const Index* sorted_x = nullptr;     // and cell key (-1 outside the grid)
     detail::Interrupt* interrupt = nullptr;
+    Simd simd = Simd::portable;  // the pair loops' instruction set, chosen once per call
   };
 
   // Two pair loops per kernel and dimension: smoothing length per query or per particle
@@ -974,10 +956,47 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   // A thread's candidate buffers: the rows of the last Where (the point path), each level's
   // copied candidates (the copy paths), and the packed pairs. Grown when a query needs more than
   // any before it (amortised, not per query).
+  // Up to kLanes pairs of a query for the full moments: y - x_j, r^2, 1/h, sigma / h^D, V_j and
+  // V_j A_j of every field (field f at fields[f * kLanes + l]). Lanes from n on are zero.
+  struct PairBlock {
+    alignas(64) double dx[D][8];
+    alignas(64) double r2[8], inverse_h[8], norm[8], weight[8];
+    std::vector<double> fields;
+    int n = 0;
+    void start(Index nf) {
+      if (Index(fields.size()) < nf * 8) fields.resize(static_cast<std::size_t>(nf * 8));
+      n = 0;
+    }
+  };
+
+  // The lane partial sums of a query's full moments: count, s0, s1 (D), and per field a0 and
+  // ag (D); combined into the accumulator in a fixed order once the query's pairs are done.
+  struct MomentLanes {
+    std::vector<double> sums;
+    Index nf = 0;
+    void start(Index fields) {
+      nf = fields;
+      sums.assign(static_cast<std::size_t>((2 + D + nf * (1 + D)) * 8), 0.0);
+    }
+    double* count() { return sums.data(); }
+    double* s0() { return sums.data() + 8; }
+    double* s1(int a) { return sums.data() + (2 + a) * 8; }
+    double* a0(Index f) { return sums.data() + (2 + D + f * (1 + D)) * 8; }
+    double* ag(Index f, int a) { return a0(f) + (1 + a) * 8; }
+    void finish(detail::Accumulator<D>& acc) {
+      acc.count += static_cast<std::int64_t>(detail::combine_lanes(count()));
+      acc.s0 += detail::combine_lanes(s0());
+      for (int a = 0; a < D; ++a) acc.s1[a] += detail::combine_lanes(s1(a));
+      for (Index f = 0; f < nf; ++f) {
+        acc.a0[f] += detail::combine_lanes(a0(f));
+        for (int a = 0; a < D; ++a) acc.ag[f * D + a] += detail::combine_lanes(ag(f, a));
+      }
+    }
+  };
+
   struct Candidates {
     std::vector<double> scratch, kernel_values;
     std::vector<Index> selected;
-    std::vector<double> lane_q, lane_w, lane_a;  // the AVX-512 kernel pass's padded copies
     Index size = 0;
     bool reusable = false;  // the candidates are those of where[current]
     Where where[2];
@@ -1014,6 +1033,8 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       if (packed_norm.size() < n) packed_norm.resize(n);
     }
 
+    PairBlock block;  // the full moments' pairs, eight at a time
+    MomentLanes moments;
   };
 
   // Brings cand.copies up to date with `where`: a level is copied anew only when the query has
@@ -1076,25 +1097,22 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   // above). The cell rows near the query's cell (pruned by their exact distance to it) are listed
   // once per cell; then one pass over the sorted particle arrays computes squared distances and
   // compacts the pairs inside the support (branch-free) into packed arrays of r^2, V_j and
-  // V_j A_j; then the kernel and the sums run on those only. The pair pass has a portable version
-  // and, where the CPU has it, an AVX-512 one chosen at run time; both produce the same packed
-  // arrays, and the kernel pass keeps kLanes explicit partial sums combined in a fixed order,
-  // without contracted multiply-adds, so the result does not depend on the number of threads.
+  // V_j A_j; then the kernel and the sums run on those only. Both passes run over lanes in the
+  // call's instruction set; the packed arrays are the same on every set, and the kernel pass
+  // keeps kLanes explicit partial sums combined in a fixed order, so the result does not depend
+  // on the number of threads.
   static constexpr Index kLanes = 8;
   static constexpr Index kValuesBlock = 64;
 
   // The source of a pair pass: rows [row_begin, row_end) of the arrays x, weight and field
   // (field 0 at field[t * field_stride]), each row with its periodic shift.
   struct PairPass {
-    const Point* y = nullptr;
-    double cut2 = 0;
     Index rows = 0;
     Candidates* cand = nullptr;
     const double* x[D] = {};
     const double* weight = nullptr;
     const double* field = nullptr;
     Index field_stride = 1;
-    Index offset = 0;  // where the packed pairs go in the candidate buffers
   };
 
   static constexpr int kGroup = 8;
@@ -1163,27 +1181,18 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         PairPass pass = pair_pass(job, cand);
         pass.rows = cand.rows;
         Index k[kGroup] = {};
-#ifdef SPHCORE_X86_DISPATCH
-        if (detail::has_avx512()) {
+        lanes::with_lanes(job.simd, [&](auto lanes) {
+          using L = decltype(lanes);
           switch (count) {
-            case 2: compact_group_avx512<2>(pass, ys, cut2, slot, k); break;
-            case 3: compact_group_avx512<3>(pass, ys, cut2, slot, k); break;
-            case 4: compact_group_avx512<4>(pass, ys, cut2, slot, k); break;
-            case 5: compact_group_avx512<5>(pass, ys, cut2, slot, k); break;
-            case 6: compact_group_avx512<6>(pass, ys, cut2, slot, k); break;
-            case 7: compact_group_avx512<7>(pass, ys, cut2, slot, k); break;
-            default: compact_group_avx512<8>(pass, ys, cut2, slot, k); break;
+            case 2: return compact_group<L, 2>(pass, ys, cut2, slot, k);
+            case 3: return compact_group<L, 3>(pass, ys, cut2, slot, k);
+            case 4: return compact_group<L, 4>(pass, ys, cut2, slot, k);
+            case 5: return compact_group<L, 5>(pass, ys, cut2, slot, k);
+            case 6: return compact_group<L, 6>(pass, ys, cut2, slot, k);
+            case 7: return compact_group<L, 7>(pass, ys, cut2, slot, k);
+            default: return compact_group<L, 8>(pass, ys, cut2, slot, k);
           }
-        } else
-#endif
-        {
-          for (int q = 0; q < count; ++q) {
-            pass.y = &ys[q];
-            pass.cut2 = cut2[q];
-            pass.offset = q * slot;
-            k[q] = compact_pairs(pass);
-          }
-        }
+        });
         for (int q = 0; q < count; ++q) {
           acc.reset(job.nf, detail::Moments::values);
           values_from_pairs(kernel, job, k[q], q * slot, inverse_h[q], norm[q], cut2[q], acc, cand);
@@ -1388,14 +1397,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         buf.position.resize(static_cast<std::size_t>(total));
         for (Index u = old; u < total; ++u) buf.position[u] = u;
       }
-#ifdef SPHCORE_X86_DISPATCH
-      if (detail::has_avx512()) {
-        fill_line_avx512(job, slots, buf);
-      } else
-#endif
-      {
-        fill_line(job, slots, buf);
-      }
+      lanes::with_lanes(job.simd, [&](auto lanes) { fill_line<decltype(lanes)>(job, slots, buf); });
     } else {
       (void)job, (void)cell, (void)cx_lo, (void)cx_hi, (void)cy_lo, (void)cy_hi, (void)slots, (void)weights,
           (void)buf;
@@ -1404,8 +1406,8 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
 
   // The copy of build_line, in the grid's order, so that the particles are read in sequence (the
   // buffer's order comes from the destinations).
-  template <bool Vector>
-  SPHCORE_ALWAYS_INLINE void fill_line_body(const Job& job, bool slots, LineBuffer& buf) const {
+  template <class L>
+  SPHCORE_ALWAYS_INLINE void fill_line(const Job& job, bool slots, LineBuffer& buf) const {
     const Index nf = job.nf;
     const Index rows = Index(buf.row_base.size()), nx = buf.x1 - buf.x0 + 1, ny = buf.ny;
     for (Index r = 0; r < rows; ++r) {
@@ -1417,15 +1419,19 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           const Index* span = buf.span.data() + 3 * ((kx * ny + ky) * rows + r);
           const Index b = span[0], len = span[1] - span[0], t = span[2];
           shift[0] = buf.shift0[kx];
-#ifdef SPHCORE_X86_DISPATCH
-          if constexpr (Vector) {
-            if (nf == 1 && !slots) {
-              copy_span_avx512(job, b, len, shift, buf, t);  // branch-free for empty spans
-              continue;
-            }
-          }
-#endif
           if (len <= 0) continue;
+          if (L::simd != Simd::portable && nf == 1 && !slots) {
+            // Eight candidates at a time, the last group masked.
+            for (Index u = 0; u < len; u += lanes::kWidth) {
+              const Index left = len - u;
+              for (int a = 0; a < D; ++a)
+                L::store_n(buf.x[a].data() + t + u,
+                           L::add(L::load_n(search_.coordinate(a) + b + u, left), L::set1(shift[a])), left);
+              if (buf.weights) L::store_n(buf.weight.data() + t + u, L::load_n(job.weight + b + u, left), left);
+              L::store_n(buf.field.data() + t + u, L::load_n(job.weighted + b + u, left), left);
+            }
+            continue;
+          }
           for (int a = 0; a < D; ++a) {
             const double* from = search_.coordinate(a) + b;
             double* to = buf.x[a].data() + t;
@@ -1440,33 +1446,6 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
       }
     }
   }
-  void fill_line(const Job& job, bool slots, LineBuffer& buf) const { fill_line_body<false>(job, slots, buf); }
-#ifdef SPHCORE_X86_DISPATCH
-  // One span, eight candidates at a time.
-  SPHCORE_TARGET_AVX512 void copy_span_avx512(const Job& job, Index b, Index len, const double* shift,
-                                              LineBuffer& buf, Index t) const {
-    Index u = 0;
-    do {  // at least once: an empty span stores nothing
-      const Index left = len - u;
-      const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << std::max<Index>(left, 0)) - 1u);
-      for (int a = 0; a < D; ++a)
-        _mm512_mask_storeu_pd(buf.x[a].data() + t + u, live,
-                              _mm512_add_pd(_mm512_maskz_loadu_pd(live, search_.coordinate(a) + b + u),
-                                            _mm512_set1_pd(shift[a])));
-      if (buf.weights)
-        _mm512_mask_storeu_pd(buf.weight.data() + t + u, live, _mm512_maskz_loadu_pd(live, job.weight + b + u));
-      _mm512_mask_storeu_pd(buf.field.data() + t + u, live, _mm512_maskz_loadu_pd(live, job.weighted + b + u));
-      u += kLanes;
-    } while (u < len);
-  }
-#endif
-#ifdef SPHCORE_X86_DISPATCH
-  // Flattened, so that copy_span_avx512 is inlined into the span loop.
-  SPHCORE_TARGET_AVX512 __attribute__((flatten)) void fill_line_avx512(const Job& job, bool slots,
-                                                                       LineBuffer& buf) const {
-    fill_line_body<true>(job, slots, buf);
-  }
-#endif
 
   // The queries query_order[b .. e) of slab `line_id` (line path), outputs written.
   template <detail::Moments Mo, class Kernel>
@@ -1547,7 +1526,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         const Index slot = (total + 2 * kLanes) / kLanes * kLanes;
         cand.grow_selection(count * slot);
         Index k[kGroup] = {};
-        compact_range(pass, ys, cut, count, slot, with_weight && !full, cand, k);
+        compact_range(job.simd, pass, ys, cut, count, slot, with_weight && !full, cand, k);
         if constexpr (full) {
           for (int q = 0; q < count; ++q) {
             moments_from_pairs(kernel, job, ys[q], k[q], q * slot, inverse_h, norm, line, acc, cand);
@@ -1557,23 +1536,19 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           continue;
         }
         bool done = false;
-#ifdef SPHCORE_X86_DISPATCH
         if constexpr (std::is_same_v<Kernel, M4<double>>) {
-          if (detail::has_avx512()) {
-            double c[kGroup], s0[kGroup], a0[kGroup];
-            m4_group(count, cand, slot, k, inverse_h, with_weight, job.nf > 1, c, s0, a0);
-            for (int q = 0; q < count; ++q) {
-              acc.reset(job.nf, detail::Moments::values);
-              acc.count = static_cast<std::int64_t>(c[q]);
-              acc.s0 = s0[q] * norm;
-              acc.a0[0] = a0[q] * norm;
-              other_fields(job, k[q], q * slot, norm, acc, cand);
-              finish<detail::Moments::values>(job, ids[q], acc);
-            }
-            done = true;
+          double c[kGroup], s0[kGroup], a0[kGroup];
+          m4_group(job.simd, count, cand, slot, k, inverse_h, with_weight, job.nf > 1, c, s0, a0);
+          for (int q = 0; q < count; ++q) {
+            acc.reset(job.nf, detail::Moments::values);
+            acc.count = static_cast<std::int64_t>(c[q]);
+            acc.s0 = s0[q] * norm;
+            acc.a0[0] = a0[q] * norm;
+            other_fields(job, k[q], q * slot, norm, acc, cand);
+            finish<detail::Moments::values>(job, ids[q], acc);
           }
+          done = true;
         }
-#endif
         for (int q = 0; q < count && !done; ++q) {
           acc.reset(job.nf, detail::Moments::values);
           values_from_pairs(kernel, job, k[q], q * slot, inverse_h, norm, cut2, acc, cand, with_weight);
@@ -1586,43 +1561,43 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     }
   }
 
-#ifdef SPHCORE_X86_DISPATCH
   // The kernel pass of the line path for M4, the default kernel, for the `count` queries of a
   // group at once (their packed pairs at q * slot): the kernel in registers, with fused
   // multiply-adds, fused with q, the queries interleaved so that their dependency chains overlap.
   // With `store` the kernel values go to the candidate buffers, for the fields after the first.
-  void m4_group(int count, Candidates& cand, Index slot, const Index* k, double inverse_h, bool with_weight,
+  void m4_group(Simd simd, int count, Candidates& cand, Index slot, const Index* k, double inverse_h, bool with_weight,
                 bool store, double* c, double* s0, double* a0) const {
-    switch (count) {
-#define SPHCORE_M4_CASE(G)                                                                   \
-  case G:                                                                                    \
-    return with_weight ? m4_group_avx512<G, true>(cand, slot, k, inverse_h, store, c, s0, a0)       \
-                       : m4_group_avx512<G, false>(cand, slot, k, inverse_h, store, c, s0, a0);
-      SPHCORE_M4_CASE(1)
-      SPHCORE_M4_CASE(2)
-      SPHCORE_M4_CASE(3)
-      SPHCORE_M4_CASE(4)
-      SPHCORE_M4_CASE(5)
-      SPHCORE_M4_CASE(6)
-      SPHCORE_M4_CASE(7)
-      default:
-        SPHCORE_M4_CASE(8)
+    lanes::with_lanes(simd, [&](auto lanes) {
+      using L = decltype(lanes);
+      switch (count) {
+#define SPHCORE_M4_CASE(G)                                                                         \
+  case G:                                                                                          \
+    return with_weight ? m4_lanes<L, G, true>(cand, slot, k, inverse_h, store, c, s0, a0)          \
+                       : m4_lanes<L, G, false>(cand, slot, k, inverse_h, store, c, s0, a0);
+        SPHCORE_M4_CASE(1)
+        SPHCORE_M4_CASE(2)
+        SPHCORE_M4_CASE(3)
+        SPHCORE_M4_CASE(4)
+        SPHCORE_M4_CASE(5)
+        SPHCORE_M4_CASE(6)
+        SPHCORE_M4_CASE(7)
+        default:
+          SPHCORE_M4_CASE(8)
 #undef SPHCORE_M4_CASE
-    }
+      }
+    });
   }
 
-  template <int G, bool W>
-  SPHCORE_TARGET_AVX512 static void m4_group_avx512(Candidates& cand, Index slot, const Index* k, double inverse_h,
-                                                    bool store, double* count, double* s0, double* a0) {
+  template <class L, int G, bool W>
+  SPHCORE_ALWAYS_INLINE static void m4_lanes(Candidates& cand, Index slot, const Index* k, double inverse_h,
+                                             bool store, double* count, double* s0, double* a0) {
+    using V = typename L::V;
     const double* const r2s = cand.scratch.data();
     const double* const pw = cand.packed_weight.data();
     const double* const pa = cand.packed_field.data();
     double* const w = cand.kernel_values.data();
-    const __m512d half = _mm512_set1_pd(0.5), three_halves = _mm512_set1_pd(1.5), ih = _mm512_set1_pd(inverse_h);
-    const __m512d tiny = _mm512_set1_pd(1e-300);  // keeps r^2 / 2 normal: subnormals cost microcode assists
-    const __m512d one = _mm512_set1_pd(1), two = _mm512_set1_pd(2);
-    const __m512d zero = _mm512_setzero_pd(), quarter = _mm512_set1_pd(0.25);
-    __m512d c[G], sv[G], sa[G];
+    const V ih = L::set1(inverse_h), one = L::set1(1), two = L::set1(2), zero = L::set1(0), quarter = L::set1(0.25);
+    V c[G], sv[G], sa[G];
     Index vectors = 0;
     for (int q = 0; q < G; ++q) {
       c[q] = sv[q] = sa[q] = zero;
@@ -1633,32 +1608,93 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         const Index left = k[q] - v * kLanes;
         if (left <= 0) continue;
         const Index u = q * slot + v * kLanes;
-        const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
-        // q = |y - x_j| / h from the reciprocal square root and two Newton steps (within a few
-        // units in the last place of sqrt, at a fraction of its cost); r^2 = 0 gives q = 0.
-        const __m512d r2 = _mm512_maskz_loadu_pd(live, r2s + u);
-        const __m512d x = _mm512_max_pd(r2, tiny);
-        const __m512d hx = _mm512_mul_pd(half, x);
-        __m512d y = _mm512_rsqrt14_pd(x);
-        y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y, y), three_halves));
-        y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y, y), three_halves));
-        const __m512d qv = _mm512_mul_pd(_mm512_mul_pd(r2, y), ih);
-        const __m512d a = _mm512_max_pd(_mm512_sub_pd(two, qv), zero), b = _mm512_max_pd(_mm512_sub_pd(one, qv), zero);
-        const __m512d f = _mm512_maskz_fmsub_pd(live, _mm512_mul_pd(_mm512_mul_pd(a, a), a), quarter,
-                                                _mm512_mul_pd(_mm512_mul_pd(b, b), b));
-        c[q] = _mm512_mask_add_pd(c[q], _mm512_mask_cmp_pd_mask(live, qv, two, _CMP_LE_OQ), c[q], one);
-        if (W) sv[q] = _mm512_fmadd_pd(_mm512_maskz_loadu_pd(live, pw + u), f, sv[q]);
-        sa[q] = _mm512_fmadd_pd(_mm512_maskz_loadu_pd(live, pa + u), f, sa[q]);
-        if (store) _mm512_storeu_pd(w + u, f);
+        const lanes::Mask live = lanes::live(left);
+        const V qv = L::q_from_r2(L::load_n(r2s + u, left), ih);
+        const V a = L::max(L::sub(two, qv), zero), b = L::max(L::sub(one, qv), zero);
+        const V f = L::keep(live, L::fmsub(L::mul(L::mul(a, a), a), quarter, L::mul(L::mul(b, b), b)));
+        c[q] = L::add(c[q], L::keep(L::le(qv, two, live), one));
+        if (W) sv[q] = L::fmadd(L::load_n(pw + u, left), f, sv[q]);
+        sa[q] = L::fmadd(L::load_n(pa + u, left), f, sa[q]);
+        if (store) L::storeu(w + u, f);
       }
     }
     for (int q = 0; q < G; ++q) {
-      count[q] = combine(c[q]);
-      s0[q] = W ? combine(sv[q]) : 0.0;
-      a0[q] = combine(sa[q]);
+      count[q] = L::sum(c[q]);
+      s0[q] = W ? L::sum(sv[q]) : 0.0;
+      a0[q] = L::sum(sa[q]);
     }
   }
-#endif
+
+  // The full moments of the pairs of a block, in the call's instruction set: the kernel's scalar
+  // forms f and df run in a loop over the eight lanes (which vectorises), the sums go to the lane
+  // partial sums, and with a correction each pair inside the support is recorded, in order.
+  template <class Kernel>
+  SPHCORE_ALWAYS_INLINE static void block_moments(const Kernel& kernel, PairBlock& b, Index nf, MomentLanes& m,
+                                                  detail::Accumulator<D>& acc) {
+    constexpr double R = double(Kernel::radius());
+    alignas(64) double w[8], slope[8], in[8];
+    SPHCORE_SIMD
+    for (int l = 0; l < 8; ++l) {
+      const double r = std::sqrt(b.r2[l]);
+      const double q = r * b.inverse_h[l];
+      const bool inside = l < b.n && q <= R;
+      const double f = kernel.template f<D>(q), df = kernel.template df<D>(q);
+      w[l] = inside ? b.norm[l] * f : 0.0;
+      // grad_y W = dW/dr (y - x_j) / r, zero at r = 0.
+      slope[l] = inside && r > 0 ? b.norm[l] * b.inverse_h[l] * df / r : 0.0;
+      in[l] = inside ? 1.0 : 0.0;
+    }
+    double* const count = m.count();
+    double* const s0 = m.s0();
+    SPHCORE_SIMD
+    for (int l = 0; l < 8; ++l) {
+      count[l] += in[l];
+      s0[l] += b.weight[l] * w[l];
+    }
+    for (int a = 0; a < D; ++a) {
+      double* const s1 = m.s1(a);
+      SPHCORE_SIMD
+      for (int l = 0; l < 8; ++l) s1[l] += b.weight[l] * (slope[l] * b.dx[a][l]);
+    }
+    for (Index f = 0; f < nf; ++f) {
+      const double* const A = b.fields.data() + f * 8;
+      double* const a0 = m.a0(f);
+      SPHCORE_SIMD
+      for (int l = 0; l < 8; ++l) a0[l] += A[l] * w[l];
+      for (int a = 0; a < D; ++a) {
+        double* const ag = m.ag(f, a);
+        SPHCORE_SIMD
+        for (int l = 0; l < 8; ++l) ag[l] += A[l] * (slope[l] * b.dx[a][l]);
+      }
+    }
+    if (acc.record) {
+      for (int l = 0; l < b.n; ++l) {
+        if (!(in[l] > 0)) continue;
+        Point dx, g;
+        for (int a = 0; a < D; ++a) {
+          dx[a] = -b.dx[a][l];
+          g[a] = slope[l] * b.dx[a][l];
+        }
+        double* recorded = acc.pairs.add(dx, w[l], g, b.weight[l]);
+        for (Index f = 0; f < nf; ++f) recorded[f] = b.fields[f * 8 + l];
+      }
+    }
+  }
+
+  // block_moments on the block's pairs (the lanes after them zeroed), in the call's instruction
+  // set; the block is then empty.
+  template <class Kernel>
+  void flush_block(const Kernel& kernel, const Job& job, Candidates& cand, detail::Accumulator<D>& acc) const {
+    PairBlock& b = cand.block;
+    const Index nf = job.nf;
+    for (int l = b.n; l < 8; ++l) {
+      for (int a = 0; a < D; ++a) b.dx[a][l] = 0;
+      b.r2[l] = b.inverse_h[l] = b.norm[l] = b.weight[l] = 0;
+      for (Index f = 0; f < nf; ++f) b.fields[f * 8 + l] = 0;
+    }
+    lanes::with_lanes(job.simd, [&](auto) { block_moments(kernel, b, nf, cand.moments, acc); });
+    b.n = 0;
+  }
 
   // The full moments of a query from its k packed pairs at `offset` (their buffer positions in
   // `selected`): the sums of the general loop in `query`, over the pairs inside the support only.
@@ -1667,37 +1703,31 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
                           double inverse_h, double norm, const LineBuffer& line, detail::Accumulator<D>& acc,
                           Candidates& cand) const {
     using detail::Moments;
-    constexpr double R = double(Kernel::radius());
     const Index nf = job.nf;
     acc.reset(nf, Moments::full, job.request.correction != Correction::none);
     const Index* const position = cand.selected.data() + offset;
+    PairBlock& b = cand.block;
+    b.start(nf);
+    cand.moments.start(nf);
     for (Index u = 0; u < k; ++u) {
       const Index t = position[u];
-      Point dx;
+      const int l = b.n++;
       double r2 = 0;
       for (int a = 0; a < D; ++a) {
-        dx[a] = y[a] - line.x[a][t];
-        r2 += dx[a] * dx[a];
+        const double d = y[a] - line.x[a][t];
+        b.dx[a][l] = d;
+        r2 += d * d;
       }
-      const double r = std::sqrt(r2);
-      const double q = r * inverse_h;
-      if (q > R) continue;
-      ++acc.count;
-      const double w = norm * kernel.template f<D>(q);
-      const double V = line.weight[t];
-      acc.s0 += V * w;
-      // grad_y W = dW/dr (y - x_j) / r, zero at r = 0.
-      const double slope = r > 0 ? norm * inverse_h * kernel.template df<D>(q) / r : 0.0;
-      const Point g = slope * dx;
-      acc.s1 += V * g;
-      double* recorded = acc.record ? acc.pairs.add(-dx, w, g, V) : nullptr;
-      for (Index f = 0; f < nf; ++f) {
-        const double A = f == 0 ? line.field[t] : job.weighted[line.slot[t] * nf + f];
-        acc.a0[f] += A * w;
-        for (int a = 0; a < D; ++a) acc.ag[f * D + a] += A * g[a];
-        if (recorded) recorded[f] = A;
-      }
+      b.r2[l] = r2;
+      b.inverse_h[l] = inverse_h;
+      b.norm[l] = norm;
+      b.weight[l] = line.weight[t];
+      b.fields[l] = line.field[t];
+      for (Index f = 1; f < nf; ++f) b.fields[f * 8 + l] = job.weighted[line.slot[t] * nf + f];
+      if (b.n == 8) flush_block(kernel, job, cand, acc);
     }
+    if (b.n > 0) flush_block(kernel, job, cand, acc);
+    cand.moments.finish(acc);
   }
 
   // The cell of y when y lies inside the grid on every axis (periodic axes included: a point
@@ -1725,113 +1755,85 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     int ranges = 0;
   };
 
-  // Packs, for each of `count` queries, the candidates of the range inside its support: r^2,
-  // the field, and (with_weight) V_j, and the slot, into the candidate buffers at q * slot_size.
-  void compact_range(const RangePass& p, const Point* ys, const double* cut2, int count, Index slot_size,
+  // Packs, for each of `count` queries, the candidates of the ranges inside its support: r^2,
+  // the field, (with_weight) V_j and the slot, into the candidate buffers at q * slot_size.
+  void compact_range(Simd simd, const RangePass& p, const Point* ys, const double* cut2, int count, Index slot_size,
                      bool with_weight, Candidates& cand, Index* k) const {
-#ifdef SPHCORE_X86_DISPATCH
-    if (detail::has_avx512()) {
-      if (with_weight)
-        return compact_range_dispatch<true>(p, ys, cut2, count, slot_size, cand, k);
-      return compact_range_dispatch<false>(p, ys, cut2, count, slot_size, cand, k);
-    }
-#endif
-    double* const r2s = cand.scratch.data();
-    double* const pw = cand.packed_weight.data();
-    double* const pa = cand.packed_field.data();
-    Index* const inside = cand.selected.data();
-    for (int q = 0; q < count; ++q) {
-      const Index offset = q * slot_size;
-      Index n = offset;
-      const double bound = cut2[q];
-      for (int r = 0; r < p.ranges; ++r)
-        for (Index s = p.begin[r]; s < p.end[r]; ++s) {
-          double r2 = 0;
-          for (int a = 0; a < D; ++a) r2 += (ys[q][a] - p.x[a][s]) * (ys[q][a] - p.x[a][s]);
-          r2s[n] = r2;
-          pa[n] = p.field[s];
-          if (with_weight) pw[n] = p.weight[s];
-          if (p.slot) inside[n] = p.slot[s];
-          n += r2 <= bound ? 1 : 0;
-        }
-      k[q] = n - offset;
-    }
-  }
-
-#ifdef SPHCORE_X86_DISPATCH
-  // |y - x|^2 of eight candidates, with fused multiply-adds.
-  SPHCORE_TARGET_AVX512 SPHCORE_ALWAYS_INLINE static __m512d distance2_avx512(const __m512d* y, const __m512d* x) {
-    __m512d d = _mm512_sub_pd(y[0], x[0]);
-    __m512d r2 = _mm512_mul_pd(d, d);
-    for (int a = 1; a < D; ++a) {
-      d = _mm512_sub_pd(y[a], x[a]);
-      r2 = _mm512_fmadd_pd(d, d, r2);
-    }
-    return r2;
-  }
-
-  template <bool W>
-  void compact_range_dispatch(const RangePass& p, const Point* ys, const double* cut2, int count, Index slot_size,
-                              Candidates& cand, Index* k) const {
-    const bool s = p.slot != nullptr;
-    switch (count) {
-#define SPHCORE_RANGE_CASE(G)                                                              \
-  case G:                                                                                  \
-    return s ? compact_range_avx512<G, W, true>(p, ys, cut2, slot_size, cand, k)           \
-             : compact_range_avx512<G, W, false>(p, ys, cut2, slot_size, cand, k);
-      SPHCORE_RANGE_CASE(1)
-      SPHCORE_RANGE_CASE(2)
-      SPHCORE_RANGE_CASE(3)
-      SPHCORE_RANGE_CASE(4)
-      SPHCORE_RANGE_CASE(5)
-      SPHCORE_RANGE_CASE(6)
-      SPHCORE_RANGE_CASE(7)
-      default:
-        SPHCORE_RANGE_CASE(8)
+    lanes::with_lanes(simd, [&](auto lanes) {
+      using L = decltype(lanes);
+      const bool s = p.slot != nullptr;
+      switch (count) {
+#define SPHCORE_RANGE_CASE(G)                                                                          \
+  case G:                                                                                              \
+    if (with_weight)                                                                                   \
+      return s ? compact_range_lanes<L, G, true, true>(p, ys, cut2, slot_size, cand, k)                \
+               : compact_range_lanes<L, G, true, false>(p, ys, cut2, slot_size, cand, k);              \
+    return s ? compact_range_lanes<L, G, false, true>(p, ys, cut2, slot_size, cand, k)                 \
+             : compact_range_lanes<L, G, false, false>(p, ys, cut2, slot_size, cand, k);
+        SPHCORE_RANGE_CASE(1)
+        SPHCORE_RANGE_CASE(2)
+        SPHCORE_RANGE_CASE(3)
+        SPHCORE_RANGE_CASE(4)
+        SPHCORE_RANGE_CASE(5)
+        SPHCORE_RANGE_CASE(6)
+        SPHCORE_RANGE_CASE(7)
+        default:
+          SPHCORE_RANGE_CASE(8)
 #undef SPHCORE_RANGE_CASE
+      }
+    });
+  }
+
+  // |y - x|^2 of eight candidates, with fused multiply-adds after the first axis (an out
+  // parameter: no vector crosses a function boundary by value).
+  template <class L>
+  SPHCORE_ALWAYS_INLINE static void distance2(const typename L::V* y, const typename L::V* x, typename L::V& r2) {
+    typename L::V d = L::sub(y[0], x[0]);
+    r2 = L::mul(d, d);
+    for (int a = 1; a < D; ++a) {
+      d = L::sub(y[a], x[a]);
+      r2 = L::fmadd(d, d, r2);
     }
   }
 
   // The range compaction for G queries at once, eight candidates at a time: each candidate
-  // vector is loaded once for all G. The packed arrays are those of the portable loop.
-  template <int G, bool W, bool S>
-  SPHCORE_TARGET_AVX512 void compact_range_avx512(const RangePass& p, const Point* ys, const double* cut2,
-                                                  Index slot_size, Candidates& cand, Index* count) const {
+  // group is loaded once for all G (W: with V_j; S: with the slots).
+  template <class L, int G, bool W, bool S>
+  SPHCORE_ALWAYS_INLINE void compact_range_lanes(const RangePass& p, const Point* ys, const double* cut2,
+                                                 Index slot_size, Candidates& cand, Index* count) const {
+    using V = typename L::V;
     double* const r2s = cand.scratch.data();
     double* const pw = cand.packed_weight.data();
     double* const pa = cand.packed_field.data();
     Index* const inside = cand.selected.data();
-    __m512d yv[G][D], bound[G];
+    V yv[G][D], bound[G];
     Index k[G];
     for (int q = 0; q < G; ++q) {
-      for (int a = 0; a < D; ++a) yv[q][a] = _mm512_set1_pd(ys[q][a]);
-      bound[q] = _mm512_set1_pd(cut2[q]);
+      for (int a = 0; a < D; ++a) yv[q][a] = L::set1(ys[q][a]);
+      bound[q] = L::set1(cut2[q]);
       k[q] = q * slot_size;
     }
     for (int r = 0; r < p.ranges; ++r)
-    for (Index s = p.begin[r], end = p.end[r]; s < end; s += kLanes) {
-      const Index left = end - s;
-      const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
-      __m512d xv[D];
-      for (int a = 0; a < D; ++a) xv[a] = _mm512_maskz_loadu_pd(live, p.x[a] + s);
-      const __m512d fv = _mm512_maskz_loadu_pd(live, p.field + s);
-      __m512d wv = _mm512_setzero_pd();
-      if (W) wv = _mm512_maskz_loadu_pd(live, p.weight + s);
-      __m512i sv = _mm512_setzero_si512();
-      if (S) sv = _mm512_maskz_loadu_epi64(live, p.slot + s);
-      for (int q = 0; q < G; ++q) {
-        const __m512d r2 = distance2_avx512(yv[q], xv);
-        const __mmask8 in = _mm512_mask_cmp_pd_mask(live, r2, bound[q], _CMP_LE_OQ);
-        _mm512_storeu_pd(r2s + k[q], _mm512_maskz_compress_pd(in, r2));
-        _mm512_storeu_pd(pa + k[q], _mm512_maskz_compress_pd(in, fv));
-        if (W) _mm512_storeu_pd(pw + k[q], _mm512_maskz_compress_pd(in, wv));
-        if (S) _mm512_storeu_si512(inside + k[q], _mm512_maskz_compress_epi64(in, sv));
-        k[q] += __builtin_popcount(unsigned(in));
+      for (Index s = p.begin[r], end = p.end[r]; s < end; s += kLanes) {
+        const Index left = end - s;
+        const lanes::Mask live = lanes::live(left);
+        V xv[D];
+        for (int a = 0; a < D; ++a) xv[a] = L::load_n(p.x[a] + s, left);
+        const V fv = L::load_n(p.field + s, left);
+        const V wv = W ? L::load_n(p.weight + s, left) : fv;
+        for (int q = 0; q < G; ++q) {
+          V r2;
+          distance2<L>(yv[q], xv, r2);
+          const lanes::Mask in = L::le(r2, bound[q], live);
+          L::compress_store(r2s + k[q], in, r2);
+          L::compress_store(pa + k[q], in, fv);
+          if (W) L::compress_store(pw + k[q], in, wv);
+          if (S) L::compress_indices(inside + k[q], in, p.slot + s);
+          k[q] += lanes::count(in);
+        }
       }
-    }
     for (int q = 0; q < G; ++q) count[q] = k[q] - q * slot_size;
   }
-#endif
 
   template <class Kernel>
   void values_at_point(const Kernel& kernel, const Job& job, const Point& y, double search_radius,
@@ -1845,20 +1847,11 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     locate(y, search_radius, 1.0, 1.0, 0.0, where);
     cache_rows(cand, where);
     PairPass pass = pair_pass(job, cand);
-    pass.y = &y;
-    pass.cut2 = cut2;
     pass.rows = cand.rows;
-    const Index total = cand.size;
-    cand.grow_selection(total + 2 * kLanes);
-    Index k;
-#ifdef SPHCORE_X86_DISPATCH
-    if (detail::has_avx512()) {
-      k = compact_pairs_avx512(pass);
-    } else
-#endif
-    {
-      k = compact_pairs(pass);
-    }
+    cand.grow_selection(cand.size + 2 * kLanes);
+    Index k = 0;
+    lanes::with_lanes(job.simd,
+                      [&](auto lanes) { compact_group<decltype(lanes), 1>(pass, &y, &cut2, 0, &k); });
     values_from_pairs(kernel, job, k, 0, inverse_h, norm, cut2, acc, cand);
   }
 
@@ -1871,30 +1864,15 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     double* const pw = cand.packed_weight.data() + offset;
     double* const pa = cand.packed_field.data() + offset;
     double* const w = cand.kernel_values.data() + offset;
-    // Padded to whole lane groups with pairs outside the support (f = 0 there, and x + 0 = x).
-    const Index padded = (k + kLanes - 1) / kLanes * kLanes;
+    (void)cut2;
     double c = 0, s0 = 0, a0 = 0;
-#ifdef SPHCORE_X86_DISPATCH
-    if (detail::has_avx512()) {
-      // Pads in registers: vector loads of scalar stores just made would stall.
+    lanes::with_lanes(job.simd, [&](auto lanes) {
+      using L = decltype(lanes);
       if (with_weight)
-        kernel_sums_avx512<true>(kernel, r2s, pw, pa, w, k, inverse_h, cut2, cand, c, s0, a0);
+        kernel_sums<L, true>(kernel, r2s, pw, pa, w, k, inverse_h, c, s0, a0);
       else
-        kernel_sums_avx512<false>(kernel, r2s, pw, pa, w, k, inverse_h, cut2, cand, c, s0, a0);
-    } else
-#endif
-    {
-      const double outside = 4 * cut2 + 1;
-      for (Index u = k; u < padded; ++u) {
-        r2s[u] = outside;
-        pw[u] = 0;
-        pa[u] = 0;
-      }
-      if (with_weight)
-        kernel_sums<true>(kernel, r2s, pw, pa, w, padded, inverse_h, c, s0, a0);
-      else
-        kernel_sums<false>(kernel, r2s, pw, pa, w, padded, inverse_h, c, s0, a0);
-    }
+        kernel_sums<L, false>(kernel, r2s, pw, pa, w, k, inverse_h, c, s0, a0);
+    });
     acc.count = static_cast<std::int64_t>(c);
     acc.s0 = s0 * norm;
     acc.a0[0] = a0 * norm;
@@ -1902,10 +1880,10 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   }
 
   // Values with each particle's own smoothing length (scatter) or the pair's mean with the query's
-  // (symmetric). Per level of the query's Where, on the level's copied candidates: squared
-  // distances (a loop that vectorises), the pairs inside their own support (branch-free
-  // compaction) packed with V_j, V_j A_j, 1/h and sigma / h^D; then the kernel and the sums on the
-  // packed pairs of all levels.
+  // (symmetric). Per level of the query's Where, on the level's copied candidates, in lanes:
+  // squared distances, the test against each pair's own support and the compaction of the pairs
+  // inside it, then packed with V_j, V_j A_j, 1/h and sigma / h^D; then the kernel and the sums on
+  // the packed pairs of all levels.
   template <class Kernel>
   void own_values_at_point(const Kernel& kernel, const Job& job, const Point& y, double hq, double cq, double cp,
                            detail::Accumulator<D>& acc, Candidates& cand) const {
@@ -1926,69 +1904,76 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     double* const w = cand.kernel_values.data();
     Index* const inside = cand.selected.data();
     Index k = 0;
-    for (int l = 0; l < search_.levels(); ++l) {
-      const LevelCopy& c = cand.copies[static_cast<std::size_t>(l)];
-      const Index n = c.size;
-      if (n == 0) continue;
-      const double* X[D];
-      for (int a = 0; a < D; ++a) X[a] = c.x[a].data();
-      double* const all = w + k;  // r^2 of the level's candidates, until the kernel pass
-      SPHCORE_SIMD
-      for (Index t = 0; t < n; ++t) {
-        double r2 = 0;
-        for (int a = 0; a < D; ++a) r2 += (y[a] - X[a][t]) * (y[a] - X[a][t]);
-        all[t] = r2;
-      }
-      Index* const picked = inside + k;
-      Index m = 0;
-      if (symmetric) {
-        for (Index t = 0; t < n; ++t) {
-          const double hij = 0.5 * (hq + c.h[t]);
-          picked[m] = t;
-          m += all[t] <= (R * hij) * (R * hij) * (1 + 1e-12) ? 1 : 0;
-        }
-      } else {
-        for (Index t = 0; t < n; ++t) {
-          picked[m] = t;
-          m += all[t] <= c.reach2[t] ? 1 : 0;
-        }
-      }
-      for (Index u = 0; u < m; ++u) {
-        const Index t = picked[u];
-        r2s[k + u] = all[t];
-        pw[k + u] = c.weight[t];
-        pa[k + u] = c.weighted[t];
-        if (symmetric) {
-          const double hij = 0.5 * (hq + c.h[t]);
-          ih[k + u] = 1.0 / hij;
-          pn[k + u] = sigma * detail::inverse_power<D>(hij);
-        } else {
-          ih[k + u] = c.inverse_h[t];
-          pn[k + u] = c.norm[t];
-        }
-      }
-      for (Index u = 0; u < m; ++u) picked[u] = c.slot[picked[u]];
-      k += m;
-    }
-    // Padded to whole lane groups with pairs outside the support (q > R: f = 0, not counted).
-    const Index padded = (k + kLanes - 1) / kLanes * kLanes;
-    for (Index u = k; u < padded; ++u) {
-      r2s[u] = 4 * R * R + 1;
-      ih[u] = 1;
-      pn[u] = pw[u] = pa[u] = 0;
-    }
     double cs[kLanes] = {}, sv[kLanes] = {}, sa[kLanes] = {};
-    for (Index u = 0; u < padded; u += kLanes) {
-      SPHCORE_SIMD
-      for (Index l = 0; l < kLanes; ++l) {
-        const double q = std::sqrt(r2s[u + l]) * ih[u + l];
-        const double f = pn[u + l] * detail::pair_kernel<D>(kernel, q);
-        cs[l] += q <= R ? 1.0 : 0.0;
-        sv[l] += pw[u + l] * f;
-        sa[l] += pa[u + l] * f;
-        w[u + l] = f;
+    lanes::with_lanes(job.simd, [&](auto lanes) {
+      using L = decltype(lanes);
+      using V = typename L::V;
+      V yv[D];
+      for (int a = 0; a < D; ++a) yv[a] = L::set1(y[a]);
+      const V half = L::set1(0.5), hqv = L::set1(hq), Rv = L::set1(R), margin = L::set1(1 + 1e-12);
+      for (int l = 0; l < search_.levels(); ++l) {
+        const LevelCopy& c = cand.copies[static_cast<std::size_t>(l)];
+        const Index n = c.size;
+        if (n == 0) continue;
+        // r^2 of the pairs inside their support, packed, and their positions in the copy.
+        Index* const picked = inside + k;
+        Index m = 0;
+        for (Index t = 0; t < n; t += kLanes) {
+          const Index left = n - t;
+          const lanes::Mask live = lanes::live(left);
+          V xv[D];
+          for (int a = 0; a < D; ++a) xv[a] = L::load_n(c.x[a].data() + t, left);
+          V r2;
+          distance2<L>(yv, xv, r2);
+          V bound;
+          if (symmetric) {
+            const V rh = L::mul(Rv, L::mul(half, L::add(hqv, L::load_n(c.h.data() + t, left))));
+            bound = L::mul(L::mul(rh, rh), margin);
+          } else {
+            bound = L::load_n(c.reach2.data() + t, left);
+          }
+          const lanes::Mask in = L::le(r2, bound, live);
+          L::compress_store(r2s + k + m, in, r2);
+          m += L::compress_index(picked + m, in, t);
+        }
+        for (Index u = 0; u < m; ++u) {
+          const Index t = picked[u];
+          pw[k + u] = c.weight[t];
+          pa[k + u] = c.weighted[t];
+          if (symmetric) {
+            const double hij = 0.5 * (hq + c.h[t]);
+            ih[k + u] = 1.0 / hij;
+            pn[k + u] = sigma * detail::inverse_power<D>(hij);
+          } else {
+            ih[k + u] = c.inverse_h[t];
+            pn[k + u] = c.norm[t];
+          }
+        }
+        for (Index u = 0; u < m; ++u) picked[u] = c.slot[picked[u]];
+        k += m;
       }
-    }
+      // The kernel on the packed pairs of all levels, eight at a time (the last group padded with
+      // q beyond the support and zero weights: f = 0 there, not counted).
+      const V outside = L::set1(2 * R + 1);
+      for (Index u = 0; u < k; u += kLanes) {
+        const Index left = k - u;
+        const lanes::Mask live = lanes::live(left);
+        alignas(64) double qs[kLanes], ns[kLanes], ws[kLanes], as[kLanes];
+        const V q = L::q_from_r2(L::load_n(r2s + u, left), L::load_n(ih + u, left));
+        L::storeu(qs, L::add(L::keep(live, q), L::keep(~live & 0xffu, outside)));
+        L::storeu(ns, L::load_n(pn + u, left));
+        L::storeu(ws, L::load_n(pw + u, left));
+        L::storeu(as, L::load_n(pa + u, left));
+        SPHCORE_SIMD
+        for (Index l = 0; l < kLanes; ++l) {
+          const double f = ns[l] * detail::pair_kernel<D>(kernel, qs[l]);
+          cs[l] += qs[l] <= R ? 1.0 : 0.0;
+          sv[l] += ws[l] * f;
+          sa[l] += as[l] * f;
+          w[u + l] = f;
+        }
+      }
+    });
     acc.count = static_cast<std::int64_t>(combine(cs));
     acc.s0 = combine(sv);
     acc.a0[0] = combine(sa);
@@ -2013,155 +1998,88 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     }
   }
 
-  // The portable pair pass; returns the number of pairs inside the support.
-  Index compact_pairs(const PairPass& p) const {
-    const Candidates& cand = *p.cand;
-    double* const r2s = p.cand->scratch.data() + p.offset;
-    double* const pw = p.cand->packed_weight.data() + p.offset;
-    double* const pa = p.cand->packed_field.data() + p.offset;
-    Index* const inside = p.cand->selected.data() + p.offset;
-    const double* const weight = p.weight;
-    const double* const field = p.field;
-    const Index stride = p.field_stride;
-    const double bound = p.cut2;
-    const double* x[D];
-    for (int a = 0; a < D; ++a) x[a] = p.x[a];
-    Index k = 0;
-    for (Index r = 0; r < p.rows; ++r) {
-      const Index begin = cand.row_begin[r], end = cand.row_end[r];
-      double ys[D];
-      for (int a = 0; a < D; ++a) ys[a] = (*p.y)[a] - cand.row_shift[r * D + a];
-      for (Index s = begin; s < end; ++s) {
-        double r2 = 0;
-        for (int a = 0; a < D; ++a) r2 += (ys[a] - x[a][s]) * (ys[a] - x[a][s]);
-        r2s[k] = r2;
-        pw[k] = weight[s];
-        pa[k] = field[s * stride];
-        inside[k] = s;
-        k += r2 <= bound ? 1 : 0;
-      }
-    }
-    return k;
-  }
-
-#ifdef SPHCORE_X86_DISPATCH
-  // The same pass, eight candidates at a time, compacted in registers.
-  SPHCORE_TARGET_AVX512 Index compact_pairs_avx512(const PairPass& p) const {
-    const Candidates& cand = *p.cand;
-    double* const r2s = p.cand->scratch.data() + p.offset;
-    double* const pw = p.cand->packed_weight.data() + p.offset;
-    double* const pa = p.cand->packed_field.data() + p.offset;
-    Index* const inside = p.cand->selected.data() + p.offset;
-    const double* const weight = p.weight;
-    const double* const field = p.field;
-    const Index stride = p.field_stride;
-    const double* x[D];
-    for (int a = 0; a < D; ++a) x[a] = p.x[a];
-    const __m512d bound = _mm512_set1_pd(p.cut2);
-    const __m512i iota = _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0);
-    Index k = 0;
-    for (Index r = 0; r < p.rows; ++r) {
-      const Index begin = cand.row_begin[r], end = cand.row_end[r];
-      __m512d yv[D];
-      for (int a = 0; a < D; ++a) yv[a] = _mm512_set1_pd((*p.y)[a] - cand.row_shift[r * D + a]);
-      for (Index s = begin; s < end; s += 8) {
-        const Index left = end - s;
-        const __mmask8 live = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
-        __m512d xv[D];
-        for (int a = 0; a < D; ++a) xv[a] = _mm512_maskz_loadu_pd(live, x[a] + s);
-        const __m512d r2 = distance2_avx512(yv, xv);
-        const __mmask8 in = _mm512_mask_cmp_pd_mask(live, r2, bound, _CMP_LE_OQ);
-        // Compress in registers, then plain stores (there is room for kLanes past the last pair).
-        _mm512_storeu_pd(r2s + k, _mm512_maskz_compress_pd(in, r2));
-        _mm512_storeu_pd(pw + k, _mm512_maskz_compress_pd(in, _mm512_maskz_loadu_pd(live, weight + s)));
-        if (stride == 1)
-          _mm512_storeu_pd(pa + k, _mm512_maskz_compress_pd(in, _mm512_maskz_loadu_pd(live, field + s)));
-        if (stride != 1)
-          _mm512_storeu_si512(inside + k,
-                              _mm512_maskz_compress_epi64(in, _mm512_add_epi64(_mm512_set1_epi64(s), iota)));
-        k += __builtin_popcount(unsigned(in));
-      }
-    }
-    if (stride != 1)
-      for (Index u = 0; u < k; ++u) pa[u] = field[inside[u] * stride];
-    return k;
-  }
-
-  // The same pass for G queries of one cell at once: each candidate group is loaded once and
-  // compacted for every query into its own slot (query q at offset q * slot). Each query's packed
-  // pairs are exactly those compact_pairs_avx512 gives it alone.
-  template <int G>
-  SPHCORE_TARGET_AVX512 void compact_group_avx512(const PairPass& p, const Point* ys, const double* cut2, Index slot,
-                                                  Index* count) const {
+  // The pair pass of G queries of one cell at once (query q's pairs at q * slot): each group of
+  // eight candidates is loaded once and compacted for every query. Packed: r^2, V_j, V_j A_j
+  // (field 0; with more fields, the candidate's position, and the field gathered after), for the
+  // pairs with r^2 <= cut2[q]. Each query's packed pairs are those it gets alone; there is room
+  // for kLanes past the last.
+  template <class L, int G>
+  SPHCORE_ALWAYS_INLINE void compact_group(const PairPass& p, const Point* ys, const double* cut2, Index slot,
+                                           Index* count) const {
+    using V = typename L::V;
     const Candidates& cand = *p.cand;
     double* const r2s = p.cand->scratch.data();
     double* const pw = p.cand->packed_weight.data();
     double* const pa = p.cand->packed_field.data();
     Index* const inside = p.cand->selected.data();
-    const double* const weight = p.weight;
-    const double* const field = p.field;
     const Index stride = p.field_stride;
-    const double* x[D];
-    for (int a = 0; a < D; ++a) x[a] = p.x[a];
-    __m512d bound[G];
+    V bound[G];
     Index k[G];
     for (int q = 0; q < G; ++q) {
-      bound[q] = _mm512_set1_pd(cut2[q]);
+      bound[q] = L::set1(cut2[q]);
       k[q] = q * slot;
     }
-    const __m512i iota = _mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0);
     for (Index r = 0; r < p.rows; ++r) {
       const Index begin = cand.row_begin[r], end = cand.row_end[r];
-      __m512d yv[G][D];
+      V yv[G][D];
       for (int q = 0; q < G; ++q)
-        for (int a = 0; a < D; ++a) yv[q][a] = _mm512_set1_pd(ys[q][a] - cand.row_shift[r * D + a]);
-      for (Index s = begin; s < end; s += 8) {
+        for (int a = 0; a < D; ++a) yv[q][a] = L::set1(ys[q][a] - cand.row_shift[r * D + a]);
+      for (Index s = begin; s < end; s += kLanes) {
         const Index left = end - s;
-        const __mmask8 live = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
-        __m512d xv[D];
-        for (int a = 0; a < D; ++a) xv[a] = _mm512_maskz_loadu_pd(live, x[a] + s);
-        const __m512d wv = _mm512_maskz_loadu_pd(live, weight + s);
-        const __m512d fv = stride == 1 ? _mm512_maskz_loadu_pd(live, field + s) : _mm512_setzero_pd();
-        const __m512i sv = _mm512_add_epi64(_mm512_set1_epi64(s), iota);
+        const lanes::Mask live = lanes::live(left);
+        V xv[D];
+        for (int a = 0; a < D; ++a) xv[a] = L::load_n(p.x[a] + s, left);
+        const V wv = L::load_n(p.weight + s, left);
+        const V fv = stride == 1 ? L::load_n(p.field + s, left) : wv;
         for (int q = 0; q < G; ++q) {
-          const __m512d r2 = distance2_avx512(yv[q], xv);
-          const __mmask8 in = _mm512_mask_cmp_pd_mask(live, r2, bound[q], _CMP_LE_OQ);
-          _mm512_storeu_pd(r2s + k[q], _mm512_maskz_compress_pd(in, r2));
-          _mm512_storeu_pd(pw + k[q], _mm512_maskz_compress_pd(in, wv));
+          V r2;
+          distance2<L>(yv[q], xv, r2);
+          const lanes::Mask in = L::le(r2, bound[q], live);
+          L::compress_store(r2s + k[q], in, r2);
+          L::compress_store(pw + k[q], in, wv);
           if (stride == 1) {
-            _mm512_storeu_pd(pa + k[q], _mm512_maskz_compress_pd(in, fv));
+            L::compress_store(pa + k[q], in, fv);
           } else {
-            _mm512_storeu_si512(inside + k[q], _mm512_maskz_compress_epi64(in, sv));
+            L::compress_index(inside + k[q], in, s);
           }
-          k[q] += __builtin_popcount(unsigned(in));
+          k[q] += lanes::count(in);
         }
       }
     }
     for (int q = 0; q < G; ++q) {
       count[q] = k[q] - q * slot;
       if (stride != 1)
-        for (Index u = q * slot; u < k[q]; ++u) pa[u] = field[inside[u] * stride];
+        for (Index u = q * slot; u < k[q]; ++u) pa[u] = p.field[inside[u] * stride];
     }
   }
-#endif
 
-  // Kernel values and the sums of count, V_j W (with W) and V_j A_j W over `padded` (a multiple
-  // of kLanes) packed pairs, given q = |y - x_j| / h in place of r^2; norm not applied.
-  template <bool W, class Kernel>
-  SPHCORE_ALWAYS_INLINE static void kernel_sums_body(const Kernel& kernel, const double* qs, const double* pw,
-                                                     const double* pa, double* w, Index padded, double& count,
-                                                     double& s0, double& a0) {
+  // Kernel values and the sums of count, V_j W (with W) and V_j A_j W over the k packed pairs
+  // (r^2 at r2s, V_j at pw, V_j A_j at pa), norm not applied; the kernel values go to w, padded
+  // with zeros to whole lane groups. q = |y - x_j| / h is formed in lanes, the kernel's scalar
+  // form runs in a loop over the eight lanes (which vectorises at any width).
+  template <class L, bool W, class Kernel>
+  SPHCORE_ALWAYS_INLINE static void kernel_sums(const Kernel& kernel, const double* r2s, const double* pw,
+                                                const double* pa, double* w, Index k, double inverse_h,
+                                                double& count, double& s0, double& a0) {
+    using V = typename L::V;
     constexpr double R = double(Kernel::radius());
+    const V ih = L::set1(inverse_h), outside = L::set1(2 * R + 1);  // f = 0 there
     double c[kLanes] = {}, sv[kLanes] = {}, sa[kLanes] = {};
-    for (Index u = 0; u < padded; u += kLanes) {
+    for (Index u = 0; u < k; u += kLanes) {
+      const Index left = k - u;
+      const lanes::Mask live = lanes::live(left);
+      alignas(64) double qs[kLanes], ws[kLanes], as[kLanes];
+      const V q = L::q_from_r2(L::load_n(r2s + u, left), ih);
+      L::storeu(qs, L::add(L::keep(live, q), L::keep(~live & 0xffu, outside)));
+      L::storeu(as, L::load_n(pa + u, left));
+      if (W) L::storeu(ws, L::load_n(pw + u, left));
       // Lane-wise updates (no reduction inside a group), so this vectorises at any width.
       SPHCORE_SIMD
       for (Index l = 0; l < kLanes; ++l) {
-        const double q = qs[u + l];
-        const double f = detail::pair_kernel<D>(kernel, q);
-        c[l] += q <= R ? 1.0 : 0.0;
-        if (W) sv[l] += pw[u + l] * f;
-        sa[l] += pa[u + l] * f;
+        const double f = detail::pair_kernel<D>(kernel, qs[l]);
+        c[l] += qs[l] <= R ? 1.0 : 0.0;
+        if (W) sv[l] += ws[l] * f;
+        sa[l] += as[l] * f;
         w[u + l] = f;
       }
     }
@@ -2169,65 +2087,8 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     s0 = W ? combine(sv) : 0.0;
     a0 = combine(sa);
   }
-  // r^2 becomes q = sqrt(r^2) / h in place, then the sums.
-  template <bool W, class Kernel>
-  static void kernel_sums(const Kernel& kernel, double* r2s, const double* pw, const double* pa, double* w,
-                          Index padded, double inverse_h, double& count, double& s0, double& a0) {
-    SPHCORE_SIMD
-    for (Index u = 0; u < padded; ++u) r2s[u] = std::sqrt(r2s[u]) * inverse_h;
-    kernel_sums_body<W>(kernel, r2s, pw, pa, w, padded, count, s0, a0);
-  }
 
-#ifdef SPHCORE_X86_DISPATCH
-  // The same for k packed pairs (not padded): |y - x_j| from the hardware reciprocal square
-  // root refined by two Newton steps (within a few units in the last place of sqrt, at a fifth
-  // of its cost here; r^2 = 0 gives q = 0). q, V_j and V_j A_j go, padded, to aligned scratch
-  // arrays written and read a whole vector at a time.
-  template <bool W, class Kernel>
-  SPHCORE_TARGET_AVX512 static void kernel_sums_avx512(const Kernel& kernel, const double* r2s, const double* pw,
-                                                       const double* pa, double* w, Index k, double inverse_h,
-                                                       double cut2, Candidates& cand, double& count, double& s0,
-                                                       double& a0) {
-    const Index padded = (k + kLanes - 1) / kLanes * kLanes;
-    if (Index(cand.lane_q.size()) < padded) {
-      cand.lane_q.resize(static_cast<std::size_t>(2 * padded));
-      cand.lane_w.resize(static_cast<std::size_t>(2 * padded));
-      cand.lane_a.resize(static_cast<std::size_t>(2 * padded));
-    }
-    double* const qs = cand.lane_q.data();
-    double* const ws = cand.lane_w.data();
-    double* const as = cand.lane_a.data();
-    const __m512d half = _mm512_set1_pd(0.5), three_halves = _mm512_set1_pd(1.5), ih = _mm512_set1_pd(inverse_h);
-    const __m512d tiny = _mm512_set1_pd(1e-300);  // keeps r^2 / 2 normal: subnormals cost microcode assists
-    (void)cut2;
-    const __m512d outside = _mm512_set1_pd(2 * double(Kernel::radius()) + 1);  // f = 0 there
-    for (Index u = 0; u < padded; u += kLanes) {
-      const Index left = k - u;
-      const __mmask8 live = left >= kLanes ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
-      const __m512d r2 = left >= kLanes ? _mm512_loadu_pd(r2s + u) : _mm512_maskz_loadu_pd(live, r2s + u);
-      const __m512d x = _mm512_max_pd(r2, tiny);
-      const __m512d hx = _mm512_mul_pd(half, x);
-      __m512d y = _mm512_rsqrt14_pd(x);
-      y = _mm512_mul_pd(y, _mm512_sub_pd(three_halves, _mm512_mul_pd(hx, _mm512_mul_pd(y, y))));
-      y = _mm512_mul_pd(y, _mm512_sub_pd(three_halves, _mm512_mul_pd(hx, _mm512_mul_pd(y, y))));
-      _mm512_storeu_pd(qs + u, _mm512_mask_blend_pd(live, outside, _mm512_mul_pd(_mm512_mul_pd(r2, y), ih)));
-      _mm512_storeu_pd(as + u, _mm512_maskz_loadu_pd(live, pa + u));
-      if (W) _mm512_storeu_pd(ws + u, _mm512_maskz_loadu_pd(live, pw + u));
-    }
-    kernel_sums_body<W>(kernel, qs, ws, as, w, padded, count, s0, a0);
-  }
-#endif
-
-  static double combine(const double (&p)[kLanes]) {
-    return ((p[0] + p[4]) + (p[2] + p[6])) + ((p[1] + p[5]) + (p[3] + p[7]));
-  }
-#ifdef SPHCORE_X86_DISPATCH
-  SPHCORE_TARGET_AVX512 static double combine(__m512d v) {
-    double p[kLanes];
-    _mm512_storeu_pd(p, v);
-    return combine(p);
-  }
-#endif
+  static double combine(const double (&p)[kLanes]) { return detail::combine_lanes(p); }
 
   // Accumulates the moments of query i.
   template <detail::Moments Mo, SmoothingMode Mode, class Kernel>
@@ -2269,16 +2130,20 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
     Where& where = cand.next();
     locate(y, R, hq, cq, cp, where);
     refresh_copies(job, where, per_particle, cand);
+    cand.block.start(job.nf);
+    cand.moments.start(job.nf);
     for (int l = 0; l < search_.levels(); ++l) {
       if (!(where.active >> l & 1u)) continue;
-      full_moments<Mode>(kernel, job, y, hq, cand.copies[static_cast<std::size_t>(l)], acc);
+      full_moments<Mode>(kernel, job, y, hq, cand.copies[static_cast<std::size_t>(l)], acc, cand);
     }
+    if (cand.block.n > 0) flush_block(kernel, job, cand, acc);
+    cand.moments.finish(acc);
   }
 
   // The moments of the pairs of y with one level's copied candidates.
   template <SmoothingMode Mode, class Kernel>
   void full_moments(const Kernel& kernel, const Job& job, const Point& y, double hq, const LevelCopy& c,
-                    detail::Accumulator<D>& acc) const {
+                    detail::Accumulator<D>& acc, Candidates& cand) const {
     constexpr double R = double(Kernel::radius());
     const Index nf = job.nf;
     const double sigma = kernel.sigma(D);
@@ -2318,24 +2183,15 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
         inverse_h = 1.0 / hij;
         norm = sigma * detail::inverse_power<D>(hij);
       }
-      const double r = std::sqrt(r2);
-      const double q = r * inverse_h;
-      if (q > R) continue;
-      ++acc.count;
-      const double w = norm * kernel.template f<D>(q);
-      const double vw = weight[t] * w;
-      acc.s0 += vw;
-      // grad_y W = dW/dr (y - x_j) / r, zero at r = 0.
-      const double slope = r > 0 ? norm * inverse_h * kernel.template df<D>(q) / r : 0.0;
-      const Point g = slope * dx;
-      acc.s1 += weight[t] * g;
-      double* recorded = acc.record ? acc.pairs.add(-dx, w, g, weight[t]) : nullptr;
-      for (Index f = 0; f < nf; ++f) {
-        const double A = weighted[f * capacity + t];
-        acc.a0[f] += A * w;
-        for (int a = 0; a < D; ++a) acc.ag[f * D + a] += A * g[a];
-        if (recorded) recorded[f] = A;
-      }
+      PairBlock& b = cand.block;
+      const int l = b.n++;
+      for (int a = 0; a < D; ++a) b.dx[a][l] = dx[a];
+      b.r2[l] = r2;
+      b.inverse_h[l] = inverse_h;
+      b.norm[l] = norm;
+      b.weight[l] = weight[t];
+      for (Index f = 0; f < nf; ++f) b.fields[f * 8 + l] = weighted[f * capacity + t];
+      if (b.n == 8) flush_block(kernel, job, cand, acc);
     }
   }
 
@@ -2433,5 +2289,9 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   double h_constant_ = 1.0;
   std::vector<double> sorted_h_;
 };
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 }  // namespace sphcore
