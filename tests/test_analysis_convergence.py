@@ -79,4 +79,6 @@ def test_the_h_axes_span_a_decade() -> None:
         for dim in dims:
             assert max(settings.resolutions[dim]) >= 10 * min(settings.resolutions[dim]), dim
         for dim in settings.resolved_dims:
-            assert max(settings.resolved_resolutions[dim]) >= 10 * min(settings.resolved_resolutions[dim]), dim
+            assert max(settings.resolved_resolutions[dim]) >= 10 * min(settings.resolved_resolutions[dim]), (
+                dim
+            )

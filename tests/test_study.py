@@ -116,7 +116,7 @@ def test_orders_are_measured_on_several_realisations(report: tuple[Path, dict[st
         if case["asymptotic"]:
             assert case["order_l2_min"] <= case["order_l2_mean"] <= case["order_l2_max"]
             assert case["order_l2_std"] >= 0.0
-            slopes = case["local_slopes"][case["fit_from"]:]
+            slopes = case["local_slopes"][case["fit_from"] :]
             assert len(slopes) >= conv.MIN_FIT_POINTS - 1
             assert max(slopes) - min(slopes) <= conv.ASYMPTOTIC_TOLERANCE
     # the realisations differ off the lattice: disorder and evaluation points are drawn anew
@@ -144,7 +144,9 @@ def test_an_error_of_the_study_against_brute_force_numpy(report: tuple[Path, dic
     assert case["h"][0] == pytest.approx(h, rel=1e-15)
 
 
-def test_linear_correction_reproduces_the_gradient_of_a_linear_field(report: tuple[Path, dict[str, Any]]) -> None:
+def test_linear_correction_reproduces_the_gradient_of_a_linear_field(
+    report: tuple[Path, dict[str, Any]],
+) -> None:
     _, data = report
     for label, row in data["linear_field"].items():
         assert row["lattice_linear"] == pytest.approx(1.0, abs=1e-9), label
@@ -280,7 +282,7 @@ def test_html_navigation(report: tuple[Path, dict[str, Any]]) -> None:
     assert "<nav class='toc'>" in html and html.index("<nav class='toc'>") < html.index("<h2")
     # the summary comes first, and names every verdict
     assert headings[0] == "summary"
-    summary = html[html.index("id='summary'"):html.index("id='verdicts'")]
+    summary = html[html.index("id='summary'") : html.index("id='verdicts'")]
     claims = [v["claim"] for v in data["verdicts"]]
     assert summary.count("<li>") == len({v["verdict"] for v in data["verdicts"]})  # one line per verdict
     assert all(escape(claim) in summary for claim in claims)
@@ -295,7 +297,7 @@ def test_html_navigation(report: tuple[Path, dict[str, Any]]) -> None:
 def test_convergence_tables_hold_one_number_per_cell(report: tuple[Path, dict[str, Any]]) -> None:
     out, _ = report
     markdown = (out / "report.md").read_text()
-    section = markdown[markdown.index("## 4. Convergence"):]
+    section = markdown[markdown.index("## 4. Convergence") :]
     rows = [row for row in section.splitlines() if row.startswith("| ") and ("±" in row or "e-0" in row)]
     assert any("†" in row for row in rows)  # some series are not asymptotic, and say so
     assert len(rows) >= 20

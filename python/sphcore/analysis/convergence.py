@@ -123,10 +123,16 @@ class ConvergenceSettings:
     @classmethod
     def full(cls) -> ConvergenceSettings:
         return cls(
-            {1: (32, 64, 128, 256, 512, 1024, 2048), 2: (16, 24, 32, 48, 64, 96, 128, 160),
-             3: (8, 12, 16, 24, 32, 48, 64, 80)},
-            {1: (64, 128, 256, 512, 1024, 2048, 4096), 2: (24, 32, 48, 64, 96, 128, 192, 256),
-             3: (24, 28, 32, 40, 48, 56)},
+            {
+                1: (32, 64, 128, 256, 512, 1024, 2048),
+                2: (16, 24, 32, 48, 64, 96, 128, 160),
+                3: (8, 12, 16, 24, 32, 48, 64, 80),
+            },
+            {
+                1: (64, 128, 256, 512, 1024, 2048, 4096),
+                2: (24, 32, 48, 64, 96, 128, 192, 256),
+                3: (24, 28, 32, 40, 48, 56),
+            },
             points=2000,
             realisations=4,
         )
@@ -215,8 +221,10 @@ class ConvergenceCase:
         if not self.asymptotic:
             return "not asymptotic (local slopes " + ", ".join(f"{s:.2f}" for s in self.local_slopes) + ")"
         first = self.resolutions[self.fit_from or 0]
-        return (f"{self.quoted_order()} ({self.realisations} seeds, {first}-{self.resolutions[-1]} "
-                "particles per axis)")
+        return (
+            f"{self.quoted_order()} ({self.realisations} seeds, {first}-{self.resolutions[-1]} "
+            "particles per axis)"
+        )
 
     def finish(self) -> None:
         """Pools the realisations, takes the local slopes and fits the order over the asymptotic range."""
@@ -276,7 +284,7 @@ def asymptotic_start(slopes: Sequence[float], tolerance: float = ASYMPTOTIC_TOLE
     if max(slopes[start:]) - min(slopes[start:]) > tolerance:
         return None
     while start > 0 and math.isfinite(slopes[start - 1]):
-        run = slopes[start - 1:]
+        run = slopes[start - 1 :]
         if max(run) - min(run) > tolerance:
             break
         start -= 1
@@ -312,10 +320,14 @@ def _engine() -> Any:
 
 
 VALUE_METHODS: dict[str, dict[str, Any]] = {
-    "plain": {}, "shepard": {"normalize": True}, "linear": {"correction": "linear"}
+    "plain": {},
+    "shepard": {"normalize": True},
+    "linear": {"correction": "linear"},
 }
 GRADIENT_METHODS: dict[str, dict[str, Any]] = {
-    "plain": {}, "bonet_lok": {"correction": "bonet_lok"}, "linear": {"correction": "linear"}
+    "plain": {},
+    "bonet_lok": {"correction": "bonet_lok"},
+    "linear": {"correction": "linear"},
 }
 
 
@@ -386,8 +398,13 @@ def run_case(
 
 
 def linear_field_gradient(
-    kernel_or_name: str | Kernel, dim: int = 1, n: int = 64, disorder: float = 0.0, seed: int = 0,
-    support: float = 2.4, **params: Any,
+    kernel_or_name: str | Kernel,
+    dim: int = 1,
+    n: int = 64,
+    disorder: float = 0.0,
+    seed: int = 0,
+    support: float = 2.4,
+    **params: Any,
 ) -> dict[str, float]:
     """The SPH gradient of the linear field f = x (exact gradient 1) in the interior of an open
     lattice: plain summation and the linear correction. A kernel that does not vanish at its edge
@@ -407,8 +424,12 @@ def linear_field_gradient(
 
 
 def partition_of_unity(
-    names: Sequence[tuple[str, dict[str, Any]]], dim: int, supports: Sequence[float], seed: int = 0,
-    n: int | None = None, points: int = 2000,
+    names: Sequence[tuple[str, dict[str, Any]]],
+    dim: int,
+    supports: Sequence[float],
+    seed: int = 0,
+    n: int | None = None,
+    points: int = 2000,
 ) -> dict[str, dict[float, float]]:
     """max |sum_j V_j W(y - x_j) - 1| over random points y of the periodic lattice, for each
     kernel and support radius (in spacings): how many neighbours a kernel needs before plain SPH
@@ -437,6 +458,4 @@ def _label(k: Kernel) -> str:
 
 def summary_orders(cases: Iterable[ConvergenceCase]) -> dict[str, float]:
     """order_l2 by 'dim/kernel/disorder/method/quantity' key, for verdicts and JSON."""
-    return {
-        f"{c.dim}/{c.label}/{c.disorder:g}/{c.method}/{c.quantity}": c.order_l2 for c in cases
-    }
+    return {f"{c.dim}/{c.label}/{c.disorder:g}/{c.method}/{c.quantity}": c.order_l2 for c in cases}

@@ -151,7 +151,7 @@ class Document:
             lines.append("")
         for index, block in enumerate(self.blocks):
             if isinstance(block, Heading):
-                lines += [f"<a id=\"{anchors[index]}\"></a>", "", f"{'#' * block.level} {block.text}", ""]
+                lines += [f'<a id="{anchors[index]}"></a>', "", f"{'#' * block.level} {block.text}", ""]
             elif isinstance(block, Paragraph):
                 lines += [block.text, ""]
             elif isinstance(block, BulletList):
@@ -161,7 +161,9 @@ class Document:
                     lines += [f"*{block.caption}*", ""]
                 lines.append("| " + " | ".join(block.header) + " |")
                 lines.append("|" + "|".join("---" for _ in block.header) + "|")
-                lines += ["| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |" for row in block.rows]
+                lines += [
+                    "| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |" for row in block.rows
+                ]
                 lines.append("")
             else:
                 rel = block.path.relative_to(relative_to).as_posix()

@@ -302,8 +302,16 @@ def _linear_panel(ax: Axes, ks: list[Kernel], order: int, dim: int, colours: lis
 
 def _outside_legend(ax: Axes) -> None:
     """The panel's legend under its x label, in two columns, clear of the curves."""
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.15), borderaxespad=0.0, fontsize=9, ncol=2,
-              frameon=False, handlelength=1.6, columnspacing=1.2)
+    ax.legend(
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.15),
+        borderaxespad=0.0,
+        fontsize=9,
+        ncol=2,
+        frameon=False,
+        handlelength=1.6,
+        columnspacing=1.2,
+    )
 
 
 _RADIAL_NAMES = ("|W|", "|dW/dr|", "|d²W/dr²|")
@@ -385,14 +393,18 @@ def _kernel_figure(
         panels.append((_linear_panel, paper, "the paper's weight functions"))
     if standard:
         others_title = (
-            r"the $C^\infty$ variant of $W_\varepsilon$ and the standard kernels" if smooth_variant
+            r"the $C^\infty$ variant of $W_\varepsilon$ and the standard kernels"
+            if smooth_variant
             else "standard kernels"
         )
         panels.append((_linear_panel, standard, others_title))
     if paper or smooth_variant:
         panels.append(
-            (_loglog_panel, paper + smooth_variant,
-             r"log–log: the peaks of $W_\varepsilon$ and its $C^\infty$ variant")
+            (
+                _loglog_panel,
+                paper + smooth_variant,
+                r"log–log: the peaks of $W_\varepsilon$ and its $C^\infty$ variant",
+            )
         )
     if jumping:
         panels.append((_edge_panel, edge_set, "zoom on the support edge: who jumps there"))

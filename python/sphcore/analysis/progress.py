@@ -13,7 +13,9 @@ class Progress:
     """``total`` units of work in named stages. On a terminal one line is redrawn; elsewhere
     (a log, CI) each stage prints once when it starts. ``enabled=False`` prints nothing."""
 
-    def __init__(self, total: int, stream: TextIO | None = None, enabled: bool = True, width: int = 30) -> None:
+    def __init__(
+        self, total: int, stream: TextIO | None = None, enabled: bool = True, width: int = 30
+    ) -> None:
         self.total = max(total, 1)
         self.done = 0
         self.stream = stream if stream is not None else sys.stderr

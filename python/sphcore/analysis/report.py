@@ -76,7 +76,12 @@ def _log_label(value: float, plain: bool) -> str:
 
 
 def _convergence_figure(
-    cases: Sequence[conv.ConvergenceCase], dim: int, quantity: str, folder: Path, title: str, key: str,
+    cases: Sequence[conv.ConvergenceCase],
+    dim: int,
+    quantity: str,
+    folder: Path,
+    title: str,
+    key: str,
     group: Callable[[conv.ConvergenceCase], str],
 ) -> Any:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -119,12 +124,19 @@ def _convergence_figure(
                 ax.loglog(c.h, c.l2, color=colour(c), gid=gid, **style(c))
                 if c.realisations > 1:  # the range over the realisations, shaded
                     each = np.asarray(c.l2_realisations)
-                    ax.fill_between(c.h, each.min(axis=0), each.max(axis=0), color=colour(c), alpha=0.18,
-                                    lw=0, zorder=1)
+                    ax.fill_between(
+                        c.h, each.min(axis=0), each.max(axis=0), color=colour(c), alpha=0.18, lw=0, zorder=1
+                    )
             if ref:
                 anchor = np.nanmedian([c.l2[0] for c in ref])
-                ax.loglog(ref[0].h, anchor * (np.array(ref[0].h) / ref[0].h[0]) ** 2, color="0.55", lw=0.9,
-                          ls=":", zorder=1)
+                ax.loglog(
+                    ref[0].h,
+                    anchor * (np.array(ref[0].h) / ref[0].h[0]) ** 2,
+                    color="0.55",
+                    lw=0.9,
+                    ls=":",
+                    zorder=1,
+                )
             ax.set_title(f"{method}, disorder {disorder:.0%}", fontsize=10)
             ax.grid(alpha=0.3, which="major")
             ax.tick_params(labelsize=9)
@@ -139,8 +151,10 @@ def _convergence_figure(
     for ax in axes.ravel():
         ax.set_xlim(low / 1.15, high * 1.15)
         ax.set_ylim(y_low, y_high)
-        for axis, ticks, plain in ((ax.xaxis, log_ticks(low / 1.15, high * 1.15), True),
-                                   (ax.yaxis, log_ticks(y_low, y_high), False)):
+        for axis, ticks, plain in (
+            (ax.xaxis, log_ticks(low / 1.15, high * 1.15), True),
+            (ax.yaxis, log_ticks(y_low, y_high), False),
+        ):
             axis.set_major_locator(FixedLocator(ticks))
             axis.set_major_formatter(FuncFormatter(lambda v, _, plain=plain: _log_label(v, plain)))
             axis.set_minor_locator(NullLocator())
@@ -158,18 +172,28 @@ def _convergence_figure(
     caption = title + ". Orders fitted to these lines are in the table above."
     realisations = max((c.realisations for c in chosen), default=1)
     if realisations > 1:
-        caption += (f" Each line is the L2 error pooled over {realisations} realisations (seeds); the "
-                    "shaded band, where wider than the line, is the range over them.")
+        caption += (
+            f" Each line is the L2 error pooled over {realisations} realisations (seeds); the "
+            "shaded band, where wider than the line, is the range over them."
+        )
     if twins:
-        caption += " " + "; ".join(
-            f"{b} and {a} are the same kernel in {dim}D, so their lines coincide ({a} dashed, open markers)"
-            for a, b in twins.items()
-        ) + "."
+        caption += (
+            " "
+            + "; ".join(
+                f"{b} and {a} are the same kernel in {dim}D, so their lines coincide ({a} dashed, open markers)"
+                for a, b in twins.items()
+            )
+            + "."
+        )
     return FigureFile(key, str(path), caption)
 
 
-def _orders_tables(cases: Sequence[conv.ConvergenceCase], dim: int, quantity: str,
-                   group: Callable[[conv.ConvergenceCase], str]) -> list[Table]:
+def _orders_tables(
+    cases: Sequence[conv.ConvergenceCase],
+    dim: int,
+    quantity: str,
+    group: Callable[[conv.ConvergenceCase], str],
+) -> list[Table]:
     """Two tables, one number per cell: the fitted order of the L2 error (mean ± standard deviation
     over the realisations, or the finest local slope marked † where the range is not asymptotic),
     and the L2 error at the finest resolution (folded in the HTML). The L∞ orders and errors, the
@@ -200,14 +224,23 @@ def _orders_tables(cases: Sequence[conv.ConvergenceCase], dim: int, quantity: st
     finest = max((c.resolutions[-1] for c in chosen), default=0)
     realisations = max((c.realisations for c in chosen), default=1)
     return [
-        Table(header, orders, caption=(
-            f"{dim}D, {what}: order p of the L2 error (error ~ h^p) per method and disorder, mean ± "
-            f"standard deviation over {realisations} realisations, fitted over the finest resolutions "
-            f"whose local slopes agree within {conv.ASYMPTOTIC_TOLERANCE:g}. †: not asymptotic (the finest local "
-            "slopes differ by more than that); the number is the finest local slope, not an order.")),
-        Table(header, errors, caption=f"{dim}D, {what}: L2 error at the finest resolution ({finest} "
-                                      f"particles per axis), pooled over {realisations} realisations.",
-              collapsed=True),
+        Table(
+            header,
+            orders,
+            caption=(
+                f"{dim}D, {what}: order p of the L2 error (error ~ h^p) per method and disorder, mean ± "
+                f"standard deviation over {realisations} realisations, fitted over the finest resolutions "
+                f"whose local slopes agree within {conv.ASYMPTOTIC_TOLERANCE:g}. †: not asymptotic (the finest local "
+                "slopes differ by more than that); the number is the finest local slope, not an order."
+            ),
+        ),
+        Table(
+            header,
+            errors,
+            caption=f"{dim}D, {what}: L2 error at the finest resolution ({finest} "
+            f"particles per axis), pooled over {realisations} realisations.",
+            collapsed=True,
+        ),
     ]
 
 
@@ -237,17 +270,27 @@ def write_report(result: StudyResult, out: str | Path, progress: bool = True) ->
                     f"{conv.FIELDS[dim].label}, {dim}D periodic box, support R h = {settings.support:g} spacings"
                 )
                 conv_figures[(dim, quantity)] = _convergence_figure(
-                    result.convergence, dim, quantity, folder, title, f"convergence_{dim}d_{quantity}", by_kernel
+                    result.convergence,
+                    dim,
+                    quantity,
+                    folder,
+                    title,
+                    f"convergence_{dim}d_{quantity}",
+                    by_kernel,
                 )
                 bar.advance()
         resolved_dims = sorted({c.dim for c in result.resolved})
         for dim in resolved_dims:
             bar.begin(f"resolved-support figure {dim}D")
             conv_figures[(dim, "resolved")] = _convergence_figure(
-                result.resolved, dim, "value", folder,
+                result.resolved,
+                dim,
+                "value",
+                folder,
                 f"Convergence of SPH interpolation of {conv.FIELDS[dim].label}, {dim}D, support R h = "
                 f"{settings.resolved_support:g} spacings (W_eps's core sampled)",
-                f"convergence_{dim}d_value_resolved", by_kernel,
+                f"convergence_{dim}d_value_resolved",
+                by_kernel,
             )
             bar.advance()
         eps_figures: dict[int, Any] = {}
@@ -256,20 +299,32 @@ def write_report(result: StudyResult, out: str | Path, progress: bool = True) ->
         for dim in resolved_dims:
             bar.begin(f"eps schedule figure {dim}D")
             eps_figures[dim] = _convergence_figure(
-                [c for c in fixed + result.eps_schedules if c.quantity == "value"], dim, "value", folder,
+                [c for c in fixed + result.eps_schedules if c.quantity == "value"],
+                dim,
+                "value",
+                folder,
                 f"W_eps (eps_0 = {settings.eps0:g}) with eps fixed, proportional to h and to h^2, {dim}D, "
                 f"support {settings.resolved_support:g} spacings",
-                f"eps_schedules_{dim}d", by_schedule,
+                f"eps_schedules_{dim}d",
+                by_schedule,
             )
             bar.advance()
         bar.begin("report")
         result.figures = figures + list(conv_figures.values()) + list(eps_figures.values())
-        doc = _document(result, settings, figures, conv_figures, eps_figures, property_table_markdown,
-                        prefactor_table_markdown)
+        doc = _document(
+            result,
+            settings,
+            figures,
+            conv_figures,
+            eps_figures,
+            property_table_markdown,
+            prefactor_table_markdown,
+        )
         (folder / "report.md").write_text(doc.markdown(folder), encoding="utf-8")
         (folder / "report.html").write_text(doc.html(), encoding="utf-8")
-        (folder / "results.json").write_text(json.dumps(result.as_dict(), indent=1, default=_json_default) + "\n",
-                                             encoding="utf-8")
+        (folder / "results.json").write_text(
+            json.dumps(result.as_dict(), indent=1, default=_json_default) + "\n", encoding="utf-8"
+        )
         bar.advance()
     finally:
         bar.close()
@@ -287,7 +342,9 @@ def _markdown_table(text: str) -> list[Table | Paragraph]:
     lines = text.strip().splitlines()
     rows = [line for line in lines if line.startswith("|")]
     notes = [line for line in lines if line.strip() and not line.startswith("|")]
-    cells = [[c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", line.strip()[1:-1])] for line in rows]
+    cells = [
+        [c.strip().replace("\\|", "|") for c in re.split(r"(?<!\\)\|", line.strip()[1:-1])] for line in rows
+    ]
     return [Table(cells[0], cells[2:]), *(Paragraph(note) for note in notes)]
 
 
@@ -304,12 +361,17 @@ def _no_resolved_3d(result: StudyResult, settings: conv.ConvergenceSettings) -> 
         "only error in which plain SPH, Shepard and the linear correction differ (in the continuum limit, "
         "on a periodic box, the three are one for a symmetric kernel), so the three give the same numbers"
     )
-    finest = [c for c in result.resolved if c.dim == 2 and c.kernel == "m4" and c.disorder == 0.0
-              and c.quantity == "value"]
+    finest = [
+        c
+        for c in result.resolved
+        if c.dim == 2 and c.kernel == "m4" and c.disorder == 0.0 and c.quantity == "value"
+    ]
     if len(finest) > 1:
         errors = [c.l2[-1] for c in finest]
-        text += (f"; on the 2D lattice below they differ by {max(errors) / min(errors) - 1:.1e} (relative, "
-                 "M4, finest resolution)")
+        text += (
+            f"; on the 2D lattice below they differ by {max(errors) / min(errors) - 1:.1e} (relative, "
+            "M4, finest resolution)"
+        )
     return text + (
         f". Reaching |k| h = {reach['k_h_target']:g} takes {reach['per_axis_needed']:.0f} particles per "
         f"axis, {reach['particles_needed']:.1e} in all, per realisation. The 3D series would test nothing "
@@ -317,100 +379,145 @@ def _no_resolved_3d(result: StudyResult, settings: conv.ConvergenceSettings) -> 
     )
 
 
-def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: list[Any],
-              conv_figures: dict[tuple[int, str], Any], eps_figures: dict[int, Any],
-              property_md: Callable[[Any], str], prefactor_md: Callable[[Any], str]) -> Document:
+def _document(
+    result: StudyResult,
+    settings: conv.ConvergenceSettings,
+    figures: list[Any],
+    conv_figures: dict[tuple[int, str], Any],
+    eps_figures: dict[int, Any],
+    property_md: Callable[[Any], str],
+    prefactor_md: Callable[[Any], str],
+) -> Document:
     options = result.options
     doc = Document("sphcore study: the claims of Yuan, Fu & Yu on W_eps, measured")
     doc.add(Paragraph(f"The paper: {PAPER}."))
     mode = "quick" if options.quick else "full"
-    doc.add(Paragraph(
-        f"sphcore {__version__}, {mode} study, dimensions {', '.join(map(str, options.dims))}, seed {options.seed}. "
-        "Every number below was computed by the library when this report was written; `results.json` holds "
-        "them all; a click on a figure opens it full size. "
-        "Convention: W(x, h) = sigma_D / h^D f(|x|/h) on |x| <= R h; for the paper's kernels d = |x| / d_W with "
-        "d_W = 2h, and eps is in units of d_W."
-    ))
+    doc.add(
+        Paragraph(
+            f"sphcore {__version__}, {mode} study, dimensions {', '.join(map(str, options.dims))}, seed {options.seed}. "
+            "Every number below was computed by the library when this report was written; `results.json` holds "
+            "them all; a click on a figure opens it full size. "
+            "Convention: W(x, h) = sigma_D / h^D f(|x|/h) on |x| <= R h; for the paper's kernels d = |x| / d_W with "
+            "d_W = 2h, and eps is in units of d_W."
+        )
+    )
     doc.add(Heading("Summary"))
-    counts = {v: sum(x.verdict == v for x in result.verdicts)
-              for v in ("holds", "holds partly", "does not hold")}
-    doc.add(Paragraph(
-        f"Of the paper's {len(result.verdicts)} claims tested here, {counts['holds']} hold, "
-        f"{counts['holds partly']} hold partly and {counts['does not hold']} do not hold. The numbers behind "
-        "each verdict are in the next section; the measurements follow."
-    ))
-    doc.add(BulletList([
-        f"**{word}** ({counts[word]}): " + "; ".join(v.claim for v in result.verdicts if v.verdict == word) + "."
-        for word in ("does not hold", "holds partly", "holds") if counts[word]
-    ]))
+    counts = {
+        v: sum(x.verdict == v for x in result.verdicts) for v in ("holds", "holds partly", "does not hold")
+    }
+    doc.add(
+        Paragraph(
+            f"Of the paper's {len(result.verdicts)} claims tested here, {counts['holds']} hold, "
+            f"{counts['holds partly']} hold partly and {counts['does not hold']} do not hold. The numbers behind "
+            "each verdict are in the next section; the measurements follow."
+        )
+    )
+    doc.add(
+        BulletList(
+            [
+                f"**{word}** ({counts[word]}): "
+                + "; ".join(v.claim for v in result.verdicts if v.verdict == word)
+                + "."
+                for word in ("does not hold", "holds partly", "holds")
+                if counts[word]
+            ]
+        )
+    )
     doc.add(Heading("Verdicts"))
-    doc.add(Table(["claim of the paper", "verdict", "the numbers that decide it", "use instead"],
-                  [[v.claim, v.verdict, v.evidence, v.instead] for v in result.verdicts]))
+    doc.add(
+        Table(
+            ["claim of the paper", "verdict", "the numbers that decide it", "use instead"],
+            [[v.claim, v.verdict, v.evidence, v.instead] for v in result.verdicts],
+        )
+    )
     doc.add(Heading("1. The paper's figures, reproduced and extended"))
     for fig in figures:
         doc.add(Figure(Path(fig.path), fig.title))
     doc.add(Heading("2. Kernel properties"))
-    doc.add(Paragraph(
-        "Per kernel and dimension (h = 1): sigma_D; W(edge)/W(0); the jumps of W, W', W'' at the support edge and at "
-        "the origin; the smoothness class on R^D (the lowest derivative order that jumps, measured from one-sided "
-        "fits); the moments of |x|^2 and |x|^4; the Dehnen & Aly resolution ratio H/h (h = 2 sigma); and, in 3D, "
-        "where the Fourier transform first goes negative (Dehnen & Aly's pairing-instability criterion)."
-    ))
+    doc.add(
+        Paragraph(
+            "Per kernel and dimension (h = 1): sigma_D; W(edge)/W(0); the jumps of W, W', W'' at the support edge and at "
+            "the origin; the smoothness class on R^D (the lowest derivative order that jumps, measured from one-sided "
+            "fits); the moments of |x|^2 and |x|^4; the Dehnen & Aly resolution ratio H/h (h = 2 sigma); and, in 3D, "
+            "where the Fourier transform first goes negative (Dehnen & Aly's pairing-instability criterion)."
+        )
+    )
     doc.add(*_markdown_table(property_md(result.properties)))
     doc.add(Heading("3. The printed prefactor"))
-    doc.add(Paragraph(
-        "The paper normalises W_eps with 1/(4 pi d_W^3) (eq. 4). Its integral over R^3 is "
-        "(eps/pi)(1 - eps atan(1/eps)), not 1; in 1D and 2D the table uses the analogue 1/(S_D d_W^D). "
-        "sigma_exact is the constant sphcore uses (closed form)."
-    ))
+    doc.add(
+        Paragraph(
+            "The paper normalises W_eps with 1/(4 pi d_W^3) (eq. 4). Its integral over R^3 is "
+            "(eps/pi)(1 - eps atan(1/eps)), not 1; in 1D and 2D the table uses the analogue 1/(S_D d_W^D). "
+            "sigma_exact is the constant sphcore uses (closed form)."
+        )
+    )
     doc.add(*_markdown_table(prefactor_md(result.prefactor)))
     doc.add(Heading("4. Convergence and consistency"))
-    doc.add(Paragraph(
-        f"Particles on the lattice of the periodic unit box, or moved by up to 10% or 30% of the spacing per axis "
-        f"(uniformly, seeded); volumes dx^D; support R h = {settings.support:g} spacings for every kernel "
-        f"(about 5, 18 and 58 neighbours in 1, 2, 3 D); errors at {settings.points} random points per "
-        "realisation, the same at every resolution; "
-        "resolutions " + "; ".join(f"{d}D: {', '.join(map(str, settings.resolutions[d]))} per axis" for d in options.dims)
-        + " (with the resolved support: " + "; ".join(
-            f"{d}D: {', '.join(map(str, settings.resolved_resolutions[d]))}" for d in options.dims
-            if d in settings.resolved_dims)
-        + "). Methods: plain SPH; Shepard (values) or Bonet-Lok (gradients); the linear reproducing-kernel "
-        "correction."
-    ))
-    doc.add(Paragraph(
-        f"Uncertainty and the asymptotic range. Every series is measured on {settings.realisations} "
-        "realisations (seeds): each draws its own evaluation points and its own disorder. The error shown "
-        "is the L2 error pooled over them. An order is quoted only where the measured range is asymptotic: "
-        "the local slopes log(e_i+1/e_i)/log(h_i+1/h_i) of successive resolutions must agree within "
-        f"{conv.ASYMPTOTIC_TOLERANCE:g} (largest minus smallest) over at least the finest "
-        f"{conv.MIN_FIT_POINTS} resolutions. The order is then the least-squares slope over the longest "
-        "such run of finest resolutions, fitted to each realisation; the tables give the mean ± the "
-        "standard deviation over the realisations (results.json adds their range, the local slopes, the "
-        "fitted range and the fit's own standard error). A series that fails the test is marked † with "
-        "its finest local slope. At a fixed number of neighbours the summation error of plain SPH does "
-        "not shrink with h, so its error levels off: its local slopes fall towards 0, its asymptotic order."
-    ))
+    doc.add(
+        Paragraph(
+            f"Particles on the lattice of the periodic unit box, or moved by up to 10% or 30% of the spacing per axis "
+            f"(uniformly, seeded); volumes dx^D; support R h = {settings.support:g} spacings for every kernel "
+            f"(about 5, 18 and 58 neighbours in 1, 2, 3 D); errors at {settings.points} random points per "
+            "realisation, the same at every resolution; "
+            "resolutions "
+            + "; ".join(
+                f"{d}D: {', '.join(map(str, settings.resolutions[d]))} per axis" for d in options.dims
+            )
+            + " (with the resolved support: "
+            + "; ".join(
+                f"{d}D: {', '.join(map(str, settings.resolved_resolutions[d]))}"
+                for d in options.dims
+                if d in settings.resolved_dims
+            )
+            + "). Methods: plain SPH; Shepard (values) or Bonet-Lok (gradients); the linear reproducing-kernel "
+            "correction."
+        )
+    )
+    doc.add(
+        Paragraph(
+            f"Uncertainty and the asymptotic range. Every series is measured on {settings.realisations} "
+            "realisations (seeds): each draws its own evaluation points and its own disorder. The error shown "
+            "is the L2 error pooled over them. An order is quoted only where the measured range is asymptotic: "
+            "the local slopes log(e_i+1/e_i)/log(h_i+1/h_i) of successive resolutions must agree within "
+            f"{conv.ASYMPTOTIC_TOLERANCE:g} (largest minus smallest) over at least the finest "
+            f"{conv.MIN_FIT_POINTS} resolutions. The order is then the least-squares slope over the longest "
+            "such run of finest resolutions, fitted to each realisation; the tables give the mean ± the "
+            "standard deviation over the realisations (results.json adds their range, the local slopes, the "
+            "fitted range and the fit's own standard error). A series that fails the test is marked † with "
+            "its finest local slope. At a fixed number of neighbours the summation error of plain SPH does "
+            "not shrink with h, so its error levels off: its local slopes fall towards 0, its asymptotic order."
+        )
+    )
     for dim in options.dims:
         for quantity in ("value", "gradient"):
             doc.add(Heading(f"{dim}D, {quantity}s", 3))
             doc.add(*_orders_tables(result.convergence, dim, quantity, lambda c: c.label))
             doc.add(Figure(Path(conv_figures[(dim, quantity)].path), conv_figures[(dim, quantity)].title))
     doc.add(Heading("How many neighbours a kernel needs: the partition of unity", 3))
-    doc.add(Paragraph(
-        "max |sum_j V_j W(y - x_j) - 1| over random points y of a periodic lattice: how well plain SPH reproduces a "
-        "constant, against the support radius R h in lattice spacings. W_eps's core has a width eps d_W = 0.2 h at "
-        "eps = 0.1, so the lattice must sample it."
-    ))
+    doc.add(
+        Paragraph(
+            "max |sum_j V_j W(y - x_j) - 1| over random points y of a periodic lattice: how well plain SPH reproduces a "
+            "constant, against the support radius R h in lattice spacings. W_eps's core has a width eps d_W = 0.2 h at "
+            "eps = 0.1, so the lattice must sample it."
+        )
+    )
     for dim in options.dims:
         table = result.partition_of_unity.get(dim, {})
-        doc.add(Table(["kernel"] + [f"{s:g} spacings" for s in PU_SUPPORTS],
-                      [[label] + [f"{row[s]:.2e}" for s in PU_SUPPORTS] for label, row in table.items()],
-                      caption=f"{dim}D"))
+        doc.add(
+            Table(
+                ["kernel"] + [f"{s:g} spacings" for s in PU_SUPPORTS],
+                [[label] + [f"{row[s]:.2e}" for s in PU_SUPPORTS] for label, row in table.items()],
+                caption=f"{dim}D",
+            )
+        )
     doc.add(Heading(f"Support of {settings.resolved_support:g} spacings: W_eps's core sampled", 3))
-    doc.add(Paragraph(
-        "The same study with R h = " + f"{settings.resolved_support:g}"
-        + " spacings for W_eps, its smooth variant, M4 and Wendland C2: the fair test of the paper's accuracy claims."
-    ))
+    doc.add(
+        Paragraph(
+            "The same study with R h = "
+            + f"{settings.resolved_support:g}"
+            + " spacings for W_eps, its smooth variant, M4 and Wendland C2: the fair test of the paper's accuracy claims."
+        )
+    )
     resolved_dims = sorted({c.dim for c in result.resolved})
     if 3 in options.dims and 3 not in resolved_dims:
         doc.add(Paragraph(_no_resolved_3d(result, settings)))
@@ -419,23 +526,47 @@ def _document(result: StudyResult, settings: conv.ConvergenceSettings, figures: 
             doc.add(*_orders_tables(result.resolved, dim, quantity, lambda c: c.label))
         doc.add(Figure(Path(conv_figures[(dim, "resolved")].path), conv_figures[(dim, "resolved")].title))
     doc.add(Heading("W_eps with eps fixed, proportional to h, and to h^2", 3))
-    doc.add(Paragraph(
-        f"eps is dimensionless, in units of d_W = 2h (the reading of the paper's proof, where eps multiplies d_W), "
-        f"starting from eps_0 = {settings.eps0:g} at the coarsest resolution, support {settings.resolved_support:g} "
-        "spacings. Read as a length eps d_W, the "
-        "schedules are eps = O(h) (fixed) and eps = O(h^2) (proportional to h), the paper's two cases."
-    ))
+    doc.add(
+        Paragraph(
+            f"eps is dimensionless, in units of d_W = 2h (the reading of the paper's proof, where eps multiplies d_W), "
+            f"starting from eps_0 = {settings.eps0:g} at the coarsest resolution, support {settings.resolved_support:g} "
+            "spacings. Read as a length eps d_W, the "
+            "schedules are eps = O(h) (fixed) and eps = O(h^2) (proportional to h), the paper's two cases."
+        )
+    )
     for dim in resolved_dims:
-        fixed = [c for c in result.resolved if c.kernel == "lorentzian" and c.dim == dim and c.quantity == "value"]
-        doc.add(*_orders_tables(fixed + [c for c in result.eps_schedules if c.dim == dim], dim, "value",
-                                lambda c: f"eps {c.eps_schedule or 'fixed'}"))
+        fixed = [
+            c for c in result.resolved if c.kernel == "lorentzian" and c.dim == dim and c.quantity == "value"
+        ]
+        doc.add(
+            *_orders_tables(
+                fixed + [c for c in result.eps_schedules if c.dim == dim],
+                dim,
+                "value",
+                lambda c: f"eps {c.eps_schedule or 'fixed'}",
+            )
+        )
         doc.add(Figure(Path(eps_figures[dim].path), eps_figures[dim].title))
     doc.add(Heading("The gradient of a linear field", 3))
-    doc.add(Paragraph(
-        "SPH gradient of f = x (exact value 1) at the centre of an open lattice with 40 spacings per support radius "
-        "(the kernel's core resolved), plain and with the linear correction."
-    ))
-    doc.add(Table(["kernel", "lattice, plain", "lattice, linear", "30% disorder, plain", "30% disorder, linear"],
-                  [[k, f"{v['lattice_plain']:.6f}", f"{v['lattice_linear']:.12f}", f"{v['disordered_plain']:.6f}",
-                    f"{v['disordered_linear']:.12f}"] for k, v in result.linear_field.items()]))
+    doc.add(
+        Paragraph(
+            "SPH gradient of f = x (exact value 1) at the centre of an open lattice with 40 spacings per support radius "
+            "(the kernel's core resolved), plain and with the linear correction."
+        )
+    )
+    doc.add(
+        Table(
+            ["kernel", "lattice, plain", "lattice, linear", "30% disorder, plain", "30% disorder, linear"],
+            [
+                [
+                    k,
+                    f"{v['lattice_plain']:.6f}",
+                    f"{v['lattice_linear']:.12f}",
+                    f"{v['disordered_plain']:.6f}",
+                    f"{v['disordered_linear']:.12f}",
+                ]
+                for k, v in result.linear_field.items()
+            ],
+        )
+    )
     return doc

@@ -81,7 +81,9 @@ class StudyResult:
             "sphcore_version": __version__,
             "paper": PAPER,
             "options": asdict(self.options),
-            "convergence_settings": None if self.settings is None else {
+            "convergence_settings": None
+            if self.settings is None
+            else {
                 **asdict(self.settings),
                 "asymptotic_tolerance": conv.ASYMPTOTIC_TOLERANCE,
                 "min_fit_points": conv.MIN_FIT_POINTS,

@@ -76,7 +76,9 @@ def _one_sided(
     return estimates, scales
 
 
-def _one_sided_widths(k: Kernel, dim: int, point: float, side: int, room: float) -> tuple[np.ndarray, np.ndarray]:
+def _one_sided_widths(
+    k: Kernel, dim: int, point: float, side: int, room: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Estimates and scales, shape (widths, orders), for fit widths halving from 0.45 ``room``."""
     functions: tuple[Callable[[np.ndarray], np.ndarray], ...] = (
         lambda q: np.asarray(k.f(q, dim)),
@@ -87,7 +89,9 @@ def _one_sided_widths(k: Kernel, dim: int, point: float, side: int, room: float)
     return np.array([f[0] for f in fits]), np.array([f[1] for f in fits])
 
 
-def _best_one_sided(k: Kernel, dim: int, point: float, side: int, room: float) -> tuple[np.ndarray, np.ndarray]:
+def _best_one_sided(
+    k: Kernel, dim: int, point: float, side: int, room: float
+) -> tuple[np.ndarray, np.ndarray]:
     """One-sided estimates at the fit width where two successive widths agree best, per order:
     wide enough to keep rounding from growing with the order, narrow enough to resolve the piece."""
     estimates, scales = _one_sided_widths(k, dim, point, side, room)

@@ -44,7 +44,9 @@ def _convergence_kernels(options: StudyOptions) -> list[tuple[str, dict[str, Any
     if options.kernels is not None:
         wanted = {kernel(name).name for name in options.kernels} | {"lorentzian", "m4"}
         chosen = [(n, p) for n, p in chosen if n in wanted]
-        chosen += [(kernel(n).name, {}) for n in options.kernels if kernel(n).name not in {c[0] for c in chosen}]
+        chosen += [
+            (kernel(n).name, {}) for n in options.kernels if kernel(n).name not in {c[0] for c in chosen}
+        ]
     return chosen
 
 
@@ -73,7 +75,13 @@ def run_study(options: StudyOptions | None = None, progress: bool = True) -> Stu
     for dim in options.dims:
         for name, params in conv_kernels:
             for disorder in settings.disorders:
-                def one(dim: int = dim, name: str = name, params: dict[str, Any] = params, disorder: float = disorder) -> None:
+
+                def one(
+                    dim: int = dim,
+                    name: str = name,
+                    params: dict[str, Any] = params,
+                    disorder: float = disorder,
+                ) -> None:
                     result.convergence += conv.run_case(dim, name, params, disorder, settings, options.seed)
 
                 jobs.append((f"convergence {dim}D {name} disorder {disorder:g}", one))
@@ -82,6 +90,7 @@ def run_study(options: StudyOptions | None = None, progress: bool = True) -> Stu
     for dim in resolved_dims:
         for name in resolved_kernels:
             for disorder in settings.disorders:
+
                 def wide(dim: int = dim, name: str = name, disorder: float = disorder) -> None:
                     result.resolved += conv.run_case(
                         dim, name, {}, disorder, settings, options.seed, support=settings.resolved_support
@@ -91,14 +100,22 @@ def run_study(options: StudyOptions | None = None, progress: bool = True) -> Stu
     for dim in resolved_dims:
         for schedule in EPS_SCHEDULES[1:]:
             for disorder in settings.disorders:
+
                 def sched(dim: int = dim, schedule: str = schedule, disorder: float = disorder) -> None:
                     result.eps_schedules += conv.run_case(
-                        dim, "lorentzian", {"eps": settings.eps0}, disorder, settings, options.seed, schedule,
+                        dim,
+                        "lorentzian",
+                        {"eps": settings.eps0},
+                        disorder,
+                        settings,
+                        options.seed,
+                        schedule,
                         support=settings.resolved_support,
                     )
 
                 jobs.append((f"W_eps eps {schedule} {dim}D disorder {disorder:g}", sched))
     for dim in options.dims:
+
         def unity(dim: int = dim) -> None:
             names: list[tuple[str, dict[str, Any]]] = [(n, {}) for n in _table_kernels(options)]
             names.append(("lorentzian", {"eps": 0.01}))

@@ -31,8 +31,10 @@ def kernel_table_rows(kernels: list[Kernel] | None = None) -> list[KernelRow]:
 
 
 def _label(k: Kernel) -> str:
-    params = ", ".join(f"{key}={value:g}" if not isinstance(value, bool) else f"{key}={value}"
-                       for key, value in k.params.items())
+    params = ", ".join(
+        f"{key}={value:g}" if not isinstance(value, bool) else f"{key}={value}"
+        for key, value in k.params.items()
+    )
     return f"{k.name}({params})" if params else k.name
 
 
@@ -46,8 +48,15 @@ def kernel_table(kernels: list[Kernel] | None = None) -> str:
         smooth = str(row.smoothness_3d)
         if str(row.smoothness_1d) != smooth:
             smooth = f"{smooth}; 1D: {row.smoothness_1d}"
-        lines.append((_label(row.kernel), f"{row.kernel.radius:g}", *(f"{s:.15g}" for s in row.sigma),
-                      smooth, f"{row.edge_ratio:.3g}"))
+        lines.append(
+            (
+                _label(row.kernel),
+                f"{row.kernel.radius:g}",
+                *(f"{s:.15g}" for s in row.sigma),
+                smooth,
+                f"{row.edge_ratio:.3g}",
+            )
+        )
     widths = [max(len(header[i]), *(len(line[i]) for line in lines)) for i in range(len(header))]
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)
     out = [fmt.format(*header), fmt.format(*("-" * w for w in widths))]
