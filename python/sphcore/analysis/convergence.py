@@ -33,8 +33,9 @@ is "eps = O(h)" and the second "eps = O(h^2)".
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,16 +44,16 @@ from ..kernels import Kernel, kernel
 
 __all__ = [
     "ASYMPTOTIC_TOLERANCE",
+    "FIELDS",
     "ConvergenceCase",
     "ConvergenceSettings",
-    "FIELDS",
     "asymptotic_start",
     "fit_order",
     "lattice",
-    "local_slopes",
-    "run_case",
     "linear_field_gradient",
+    "local_slopes",
     "partition_of_unity",
+    "run_case",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -375,7 +376,7 @@ def run_case(
         for case in cases.values():
             case.h.append(h)
         for realisation, evaluation in enumerate(evaluations):
-            rng = np.random.default_rng([seed, realisation, dim, n, int(round(disorder * 1000))])
+            rng = np.random.default_rng([seed, realisation, dim, n, round(float(disorder) * 1000)])
             positions = lattice(dim, n, disorder, rng)
             values = fld.value(positions)
             volumes = np.full(positions.shape[0], spacing**dim)

@@ -9,9 +9,10 @@ from __future__ import annotations
 import base64
 import html
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence, Union
+from typing import Union
 
 __all__ = ["BulletList", "Document", "Figure", "Heading", "Paragraph", "Table", "alt_text", "anchor"]
 

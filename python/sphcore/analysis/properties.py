@@ -406,7 +406,10 @@ def prefactor_table(
 def prefactor_table_markdown(rows: Sequence[PrefactorRow]) -> str:
     """The prefactor table as GitHub Markdown, with a note on the conventions below it."""
     lines = [
-        "| ε | D | printed prefactor σ (1/(S_D 2^D)) | ∫ printed W_ε dV | misses 1 by a factor | exact σ_D(ε) |",
+        (
+            "| ε | D | printed prefactor σ (1/(S_D 2^D)) | ∫ printed W_ε dV | misses 1 by a factor "
+            "| exact σ_D(ε) |"
+        ),
         "|---|---|---|---|---|---|",
     ]
     for row in rows:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 import numpy as np
 
@@ -180,7 +181,8 @@ def _convergence_figure(
         caption += (
             " "
             + "; ".join(
-                f"{b} and {a} are the same kernel in {dim}D, so their lines coincide ({a} dashed, open markers)"
+                f"{b} and {a} are the same kernel in {dim}D, so their lines coincide ({a} dashed, open "
+                "markers)"
                 for a, b in twins.items()
             )
             + "."
@@ -230,8 +232,9 @@ def _orders_tables(
             caption=(
                 f"{dim}D, {what}: order p of the L2 error (error ~ h^p) per method and disorder, mean ± "
                 f"standard deviation over {realisations} realisations, fitted over the finest resolutions "
-                f"whose local slopes agree within {conv.ASYMPTOTIC_TOLERANCE:g}. †: not asymptotic (the finest local "
-                "slopes differ by more than that); the number is the finest local slope, not an order."
+                f"whose local slopes agree within {conv.ASYMPTOTIC_TOLERANCE:g}. †: not asymptotic (the "
+                "finest local slopes differ by more than that); the number is the finest local slope, not "
+                "an order."
             ),
         ),
         Table(
@@ -267,7 +270,8 @@ def write_report(result: StudyResult, out: str | Path, progress: bool = True) ->
                 bar.begin(f"convergence figure {dim}D {quantity}")
                 title = (
                     f"Convergence of SPH {'interpolation' if quantity == 'value' else 'gradients'} of "
-                    f"{conv.FIELDS[dim].label}, {dim}D periodic box, support R h = {settings.support:g} spacings"
+                    f"{conv.FIELDS[dim].label}, {dim}D periodic box, support R h = {settings.support:g} "
+                    "spacings"
                 )
                 conv_figures[(dim, quantity)] = _convergence_figure(
                     result.convergence,
@@ -394,11 +398,11 @@ def _document(
     mode = "quick" if options.quick else "full"
     doc.add(
         Paragraph(
-            f"sphcore {__version__}, {mode} study, dimensions {', '.join(map(str, options.dims))}, seed {options.seed}. "
-            "Every number below was computed by the library when this report was written; `results.json` holds "
-            "them all; a click on a figure opens it full size. "
-            "Convention: W(x, h) = sigma_D / h^D f(|x|/h) on |x| <= R h; for the paper's kernels d = |x| / d_W with "
-            "d_W = 2h, and eps is in units of d_W."
+            f"sphcore {__version__}, {mode} study, dimensions {', '.join(map(str, options.dims))}, seed "
+            f"{options.seed}. Every number below was computed by the library when this report was written; "
+            "`results.json` holds them all; a click on a figure opens it full size. Convention: W(x, h) = "
+            "sigma_D / h^D f(|x|/h) on |x| <= R h; for the paper's kernels d = |x| / d_W with d_W = 2h, and "
+            "eps is in units of d_W."
         )
     )
     doc.add(Heading("Summary"))
@@ -408,8 +412,8 @@ def _document(
     doc.add(
         Paragraph(
             f"Of the paper's {len(result.verdicts)} claims tested here, {counts['holds']} hold, "
-            f"{counts['holds partly']} hold partly and {counts['does not hold']} do not hold. The numbers behind "
-            "each verdict are in the next section; the measurements follow."
+            f"{counts['holds partly']} hold partly and {counts['does not hold']} do not hold. The numbers "
+            "behind each verdict are in the next section; the measurements follow."
         )
     )
     doc.add(
@@ -436,10 +440,11 @@ def _document(
     doc.add(Heading("2. Kernel properties"))
     doc.add(
         Paragraph(
-            "Per kernel and dimension (h = 1): sigma_D; W(edge)/W(0); the jumps of W, W', W'' at the support edge and at "
-            "the origin; the smoothness class on R^D (the lowest derivative order that jumps, measured from one-sided "
-            "fits); the moments of |x|^2 and |x|^4; the Dehnen & Aly resolution ratio H/h (h = 2 sigma); and, in 3D, "
-            "where the Fourier transform first goes negative (Dehnen & Aly's pairing-instability criterion)."
+            "Per kernel and dimension (h = 1): sigma_D; W(edge)/W(0); the jumps of W, W', W'' at the "
+            "support edge and at the origin; the smoothness class on R^D (the lowest derivative order that "
+            "jumps, measured from one-sided fits); the moments of |x|^2 and |x|^4; the Dehnen & Aly "
+            "resolution ratio H/h (h = 2 sigma); and, in 3D, where the Fourier transform first goes "
+            "negative (Dehnen & Aly's pairing-instability criterion)."
         )
     )
     doc.add(*_markdown_table(property_md(result.properties)))
@@ -455,11 +460,10 @@ def _document(
     doc.add(Heading("4. Convergence and consistency"))
     doc.add(
         Paragraph(
-            f"Particles on the lattice of the periodic unit box, or moved by up to 10% or 30% of the spacing per axis "
-            f"(uniformly, seeded); volumes dx^D; support R h = {settings.support:g} spacings for every kernel "
-            f"(about 5, 18 and 58 neighbours in 1, 2, 3 D); errors at {settings.points} random points per "
-            "realisation, the same at every resolution; "
-            "resolutions "
+            "Particles on the lattice of the periodic unit box, or moved by up to 10% or 30% of the spacing "
+            f"per axis (uniformly, seeded); volumes dx^D; support R h = {settings.support:g} spacings for "
+            f"every kernel (about 5, 18 and 58 neighbours in 1, 2, 3 D); errors at {settings.points} random "
+            "points per realisation, the same at every resolution; resolutions "
             + "; ".join(
                 f"{d}D: {', '.join(map(str, settings.resolutions[d]))} per axis" for d in options.dims
             )
@@ -469,23 +473,24 @@ def _document(
                 for d in options.dims
                 if d in settings.resolved_dims
             )
-            + "). Methods: plain SPH; Shepard (values) or Bonet-Lok (gradients); the linear reproducing-kernel "
-            "correction."
+            + "). Methods: plain SPH; Shepard (values) or Bonet-Lok (gradients); the linear "
+            "reproducing-kernel correction."
         )
     )
     doc.add(
         Paragraph(
             f"Uncertainty and the asymptotic range. Every series is measured on {settings.realisations} "
-            "realisations (seeds): each draws its own evaluation points and its own disorder. The error shown "
-            "is the L2 error pooled over them. An order is quoted only where the measured range is asymptotic: "
-            "the local slopes log(e_i+1/e_i)/log(h_i+1/h_i) of successive resolutions must agree within "
-            f"{conv.ASYMPTOTIC_TOLERANCE:g} (largest minus smallest) over at least the finest "
+            "realisations (seeds): each draws its own evaluation points and its own disorder. The error "
+            "shown is the L2 error pooled over them. An order is quoted only where the measured range is "
+            "asymptotic: the local slopes log(e_i+1/e_i)/log(h_i+1/h_i) of successive resolutions must "
+            f"agree within {conv.ASYMPTOTIC_TOLERANCE:g} (largest minus smallest) over at least the finest "
             f"{conv.MIN_FIT_POINTS} resolutions. The order is then the least-squares slope over the longest "
             "such run of finest resolutions, fitted to each realisation; the tables give the mean ± the "
             "standard deviation over the realisations (results.json adds their range, the local slopes, the "
             "fitted range and the fit's own standard error). A series that fails the test is marked † with "
             "its finest local slope. At a fixed number of neighbours the summation error of plain SPH does "
-            "not shrink with h, so its error levels off: its local slopes fall towards 0, its asymptotic order."
+            "not shrink with h, so its error levels off: its local slopes fall towards 0, its asymptotic "
+            "order."
         )
     )
     for dim in options.dims:
@@ -496,9 +501,9 @@ def _document(
     doc.add(Heading("How many neighbours a kernel needs: the partition of unity", 3))
     doc.add(
         Paragraph(
-            "max |sum_j V_j W(y - x_j) - 1| over random points y of a periodic lattice: how well plain SPH reproduces a "
-            "constant, against the support radius R h in lattice spacings. W_eps's core has a width eps d_W = 0.2 h at "
-            "eps = 0.1, so the lattice must sample it."
+            "max |sum_j V_j W(y - x_j) - 1| over random points y of a periodic lattice: how well plain SPH "
+            "reproduces a constant, against the support radius R h in lattice spacings. W_eps's core has a "
+            "width eps d_W = 0.2 h at eps = 0.1, so the lattice must sample it."
         )
     )
     for dim in options.dims:
@@ -515,7 +520,8 @@ def _document(
         Paragraph(
             "The same study with R h = "
             + f"{settings.resolved_support:g}"
-            + " spacings for W_eps, its smooth variant, M4 and Wendland C2: the fair test of the paper's accuracy claims."
+            + " spacings for W_eps, its smooth variant, M4 and Wendland C2: the fair test of the paper's "
+            "accuracy claims."
         )
     )
     resolved_dims = sorted({c.dim for c in result.resolved})
@@ -528,10 +534,10 @@ def _document(
     doc.add(Heading("W_eps with eps fixed, proportional to h, and to h^2", 3))
     doc.add(
         Paragraph(
-            f"eps is dimensionless, in units of d_W = 2h (the reading of the paper's proof, where eps multiplies d_W), "
-            f"starting from eps_0 = {settings.eps0:g} at the coarsest resolution, support {settings.resolved_support:g} "
-            "spacings. Read as a length eps d_W, the "
-            "schedules are eps = O(h) (fixed) and eps = O(h^2) (proportional to h), the paper's two cases."
+            "eps is dimensionless, in units of d_W = 2h (the reading of the paper's proof, where eps "
+            f"multiplies d_W), starting from eps_0 = {settings.eps0:g} at the coarsest resolution, support "
+            f"{settings.resolved_support:g} spacings. Read as a length eps d_W, the schedules are eps = O(h) "
+            "(fixed) and eps = O(h^2) (proportional to h), the paper's two cases."
         )
     )
     for dim in resolved_dims:
@@ -550,8 +556,8 @@ def _document(
     doc.add(Heading("The gradient of a linear field", 3))
     doc.add(
         Paragraph(
-            "SPH gradient of f = x (exact value 1) at the centre of an open lattice with 40 spacings per support radius "
-            "(the kernel's core resolved), plain and with the linear correction."
+            "SPH gradient of f = x (exact value 1) at the centre of an open lattice with 40 spacings per "
+            "support radius (the kernel's core resolved), plain and with the linear correction."
         )
     )
     doc.add(

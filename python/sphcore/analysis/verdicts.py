@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 from ..kernels import kernel
 from . import convergence as conv
@@ -61,14 +61,14 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
             f"measured on R^{top_dim}: {w_eps_smooth}; W jumps at the support edge by W(R)/W(0) = "
             f"{w_eps_edge:.4g} = eps^2/(1+eps^2) at eps = 0.1. It is smooth only inside its support"
             + (
-                f"; the paper's W3 is {w3.smoothness.split(' ')[0]} too, with a cusp at 0 as well (dW/dx jumps by "
-                f"{w3.jump_origin[1]:.4g} there)"
+                f"; the paper's W3 is {w3.smoothness.split(' ')[0]} too, with a cusp at 0 as well (dW/dx "
+                f"jumps by {w3.jump_origin[1]:.4g} there)"
                 if w3
                 else ""
             )
             + ".",
-            f"`lorentzian_smooth` (W_eps times a C-infinity bump), measured {smooth_class}; Wendland C4/C6 where "
-            "pairing stability matters too (their 3D Fourier transforms stay positive).",
+            f"`lorentzian_smooth` (W_eps times a C-infinity bump), measured {smooth_class}; Wendland C4/C6 "
+            "where pairing stability matters too (their 3D Fourier transforms stay positive).",
         )
     )
     out.append(
@@ -92,19 +92,21 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
             Verdict(
                 "(3c) unity, with the printed prefactor 1/(4 pi d_W^3)",
                 "does not hold",
-                f"the printed W_eps integrates to {pre3.integral:.4g} in {pre3.dim}D at eps = 0.1 (misses 1 by a "
-                f"factor {pre3.miss_factor:.4g}); sphcore's exact sigma_D(eps) integrates to 1 within "
+                f"the printed W_eps integrates to {pre3.integral:.4g} in {pre3.dim}D at eps = 0.1 (misses 1 "
+                f"by a factor {pre3.miss_factor:.4g}); sphcore's exact sigma_D(eps) integrates to 1 within "
                 f"{checks['W_eps_normalisation_error_3d']:.1e}.",
-                "the exact sigma_D(eps) (closed form in every dimension), as `sphcore.kernel('lorentzian', eps=...)` uses.",
+                "the exact sigma_D(eps) (closed form in every dimension), as `sphcore.kernel('lorentzian', "
+                "eps=...)` uses.",
             )
         )
         out.append(
             Verdict(
                 "(3d) delta-function behaviour as h -> 0",
                 "holds partly",
-                f"only once normalised: with the printed prefactor W -> {pre3.integral:.4g} delta in {pre3.dim}D "
-                "at eps = 0.1; with the exact sigma_D the normalised fixed-shape kernel tends to delta as h -> 0. "
-                "Shrinking eps at fixed d_W does not concentrate it: in 3D int |x|^2 W = "
+                f"only once normalised: with the printed prefactor W -> {pre3.integral:.4g} delta in "
+                f"{pre3.dim}D at eps = 0.1; with the exact sigma_D the normalised fixed-shape kernel tends "
+                "to delta as h -> 0. Shrinking eps at fixed d_W does not concentrate it: in 3D "
+                "int |x|^2 W = "
                 + ", ".join(f"{kernel('lorentzian', eps=e).moment(2, 3):.3g}" for e in (0.1, 0.03, 0.01))
                 + " h^2 at eps = 0.1, 0.03, 0.01 (the 1/d^2 tail spreads the mass over the support).",
                 "the exact normalisation.",
@@ -123,8 +125,8 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
             Verdict(
                 "asymptotic unity when eps = O(h)",
                 "does not hold",
-                f"the integral of the printed kernel depends on eps alone (not on h) and does not tend to 1 as eps -> 0, "
-                f"in {pre3.dim}D: {series}{limit_1d}.",
+                "the integral of the printed kernel depends on eps alone (not on h) and does not tend to 1 "
+                f"as eps -> 0, in {pre3.dim}D: {series}{limit_1d}.",
                 "normalise exactly for every eps; then unity holds for every h, not only asymptotically.",
             )
         )
@@ -144,21 +146,23 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
     weps_2d = lf.get("W_eps (eps=0.1) 2D")
     if weps_1d and m4_1d:
         evidence = (
-            "the continuous condition (first moment = x) holds in the interior for every symmetric kernel at any "
-            "eps, so Theorem 1 says nothing specific to W_eps and fails near a boundary. The SPH sum is not "
-            f"C1-consistent: the plain SPH gradient of f = x (exact 1) on a resolved 1D lattice is "
+            "the continuous condition (first moment = x) holds in the interior for every symmetric kernel "
+            "at any eps, so Theorem 1 says nothing specific to W_eps and fails near a boundary. The SPH sum "
+            "is not C1-consistent: the plain SPH gradient of f = x (exact 1) on a resolved 1D lattice is "
             f"{weps_1d['lattice_plain']:.4f} with W_eps (the edge jump drops the boundary term)"
             + (f", {weps_2d['lattice_plain']:.4f} in 2D" if weps_2d else "")
             + f", against {m4_1d['lattice_plain']:.6f} with M4; on 30%-disordered particles "
-            f"{weps_1d['disordered_plain']:.4f}. The linear correction gives {weps_1d['lattice_linear']:.12f} "
-            f"(lattice) and {weps_1d['disordered_linear']:.12f} (disordered)."
+            f"{weps_1d['disordered_plain']:.4f}. The linear correction gives "
+            f"{weps_1d['lattice_linear']:.12f} (lattice) and {weps_1d['disordered_linear']:.12f} "
+            "(disordered)."
         )
         out.append(
             Verdict(
                 "C1 consistency when eps = O(h^2), d_W = O(h) (Theorem 1)",
                 "holds partly",
                 evidence,
-                "the linear reproducing-kernel correction (`correction='linear'`), exact for linear fields with any kernel.",
+                "the linear reproducing-kernel correction (`correction='linear'`), exact for linear fields "
+                "with any kernel.",
             )
         )
 
@@ -178,8 +182,9 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
     if pu_w:
         pu_text = (
             f" At the usual support of {settings.support:g} spacings W_eps misses a constant by "
-            f"{pu_w.get(settings.support, float('nan')):.0%} on a lattice (M4: {pu_m4.get(settings.support, float('nan')):.1e}) "
-            f"and needs {max(pu_w):g} spacings to come within {pu_w[max(pu_w)]:.1e}"
+            f"{pu_w.get(settings.support, float('nan')):.0%} on a lattice (M4: "
+            f"{pu_m4.get(settings.support, float('nan')):.1e}) and needs {max(pu_w):g} spacings to come "
+            f"within {pu_w[max(pu_w)]:.1e}"
             + (f"; its plain interpolation error there stays at {usual_w.l2[-1]:.2g}" if usual_w else "")
             + "."
         )
@@ -198,7 +203,8 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
             else:
                 left_out.append(f"{dim}D")
             per_dim.append(
-                f"{dim}D: {_order(lw)} on a lattice, {_order(dw)} at 30% disorder (M4 on a lattice: {_order(lm)})"
+                f"{dim}D: {_order(lw)} on a lattice, {_order(dw)} at 30% disorder (M4 on a lattice: "
+                f"{_order(lm)})"
             )
         holds = "holds partly" if any(1.6 <= p <= 2.6 for p in lattice_orders) else "does not hold"
         decided = (
@@ -213,15 +219,15 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
             Verdict(
                 "O(h^2) accuracy from the kernel's symmetry",
                 holds,
-                f"order of the L2 error of plain SPH interpolation with W_eps (eps = {settings.eps0:g} fixed, "
-                f"support {settings.resolved_support:g} spacings), mean ± standard deviation over the seeds: "
+                f"order of the L2 error of plain SPH interpolation with W_eps (eps = {settings.eps0:g} "
+                f"fixed, support {settings.resolved_support:g} spacings), mean ± standard deviation over the "
+                "seeds: "
                 + "; ".join(per_dim)
                 + ". "
                 + decided
-                + "Where the order falls short, the summation "
-                "(partition-of-unity) error, which does not vanish at a fixed number of neighbours, takes over "
-                "and the error levels off; with the linear correction"
-                f" {_order(lin_w)} in {d0}D at 30% disorder.{pu_text}",
+                + "Where the order falls short, the summation (partition-of-unity) error, which does not "
+                "vanish at a fixed number of neighbours, takes over and the error levels off; with the "
+                f"linear correction {_order(lin_w)} in {d0}D at 30% disorder.{pu_text}",
                 "the linear correction on disordered particles; a kernel that vanishes smoothly at its edge; "
                 "enough neighbours for the kernel's narrowest feature.",
             )
@@ -254,10 +260,11 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
                 "does not hold",
                 "a positive kernel has a positive second moment: int |x|^2 W d^3x = "
                 f"{checks['W_eps_second_moment_3d']:.4g} h^2 for W_eps at eps = 0.1 (and int |x|^4 W = "
-                f"{checks['W_eps_fourth_moment_3d']:.4g} h^4); the highest order of plain SPH with W_eps over "
-                f"every asymptotic set-up, support and eps schedule is {best}; the steepest finest local slope "
-                f"of any of its series, asymptotic or not, is {steepest:.2f}.",
-                "a kernel with a vanishing second moment needs negative lobes; for positive kernels O(h^2) is the limit.",
+                f"{checks['W_eps_fourth_moment_3d']:.4g} h^4); the highest order of plain SPH with W_eps "
+                f"over every asymptotic set-up, support and eps schedule is {best}; the steepest finest "
+                f"local slope of any of its series, asymptotic or not, is {steepest:.2f}.",
+                "a kernel with a vanishing second moment needs negative lobes; for positive kernels O(h^2) "
+                "is the limit.",
             )
         )
     if lattice_w is not None and dis_w is not None and lattice_m4 is not None:
@@ -276,9 +283,9 @@ def verdicts(result: StudyResult, settings: conv.ConvergenceSettings) -> list[Ve
         if dis_m4 is not None:
             ratio_m4 = dis_m4.l2[-1] / lattice_m4.l2[-1]
             text += (
-                f", M4 {lattice_m4.l2[-1]:.3g} -> {_spread(dis_m4)} (x{ratio_m4:.3g}): by this reading "
-                f"W_eps is {'less' if ratio_w < ratio_m4 else 'not less'} sensitive than M4. (2) The error "
-                f"itself on the disordered particles: W_eps's is {dis_w.l2[-1] / dis_m4.l2[-1]:.3g} times M4's"
+                f", M4 {lattice_m4.l2[-1]:.3g} -> {_spread(dis_m4)} (x{ratio_m4:.3g}): by this reading W_eps "
+                f"is {'less' if ratio_w < ratio_m4 else 'not less'} sensitive than M4. (2) The error itself "
+                f"on the disordered particles: W_eps's is {dis_w.l2[-1] / dis_m4.l2[-1]:.3g} times M4's"
             )
             if wc2_d is not None:
                 text += f" and {dis_w.l2[-1] / wc2_d.l2[-1]:.3g} times Wendland C2's ({wc2_d.l2[-1]:.3g})"
