@@ -133,13 +133,13 @@ BAD = [
     ("box", 0.3, ValueError, ALL_SUMS + [interpolator]),  # shorter than twice the support
     ("box", 0.5, ValueError, ALL_SUMS + [interpolator]),  # particles outside [0, L)
     ("h_mode", "nearest", ValueError, ALL_SUMS + [interpolator]),
-    ("h_mode", 1, ValueError, ALL_SUMS + [interpolator]),
+    ("h_mode", 1, TypeError, ALL_SUMS + [interpolator]),
     ("h_query", np.full(4, 0.2), ValueError, [interpolate, gradient, density]),  # with h_mode='scatter'
     ("normalize", "yes", TypeError, [interpolate, gradient, to_grid]),
     ("normalize", 1, TypeError, [interpolate, gradient, to_grid]),
     ("normalize", None, TypeError, [interpolate, gradient, to_grid]),
     ("correction", "quadratic", ValueError, [interpolate, gradient]),
-    ("correction", 1, ValueError, [interpolate, gradient]),
+    ("correction", 1, TypeError, [interpolate, gradient]),
     ("diagnostics", "no", TypeError, [interpolate, gradient, density]),
     ("diagnostics", 0, TypeError, [interpolate, gradient, density]),
     ("max_condition", 0.5, ValueError, [interpolate, gradient]),

@@ -174,6 +174,88 @@ def test_option_types(changes, match):
         call(**changes)
 
 
+# -- options that take one of a few names ---------------------------------------------------------
+# A string that names none of them is a ValueError; a value of another type is a TypeError. Both
+# name the argument and echo the value.
+
+GRID = ([(0, 1)] * 3, (4, 4, 4))
+CHOICE_CALLS = {
+    "interpolate": lambda **o: sphcore.interpolate(X, F, 0.1, AT, volumes=V, **o),
+    "gradient": lambda **o: sphcore.gradient(X, F, 0.1, AT, volumes=V, **o),
+    "density": lambda **o: sphcore.density(X, V, 0.1, **o),
+    "divergence": lambda **o: sphcore.divergence(X, X, 0.1, AT, volumes=V, **o),
+    "curl": lambda **o: sphcore.curl(X, X, 0.1, AT, volumes=V, **o),
+    "to_grid": lambda **o: sphcore.to_grid(X, F, 0.1, *GRID, volumes=V, **o),
+    # h per particle: to_grid scatters unless an option needs the gather path.
+    "to_grid-h_per_particle": lambda **o: sphcore.to_grid(X, F, np.full(N, 0.1), *GRID, volumes=V, **o),
+    "Interpolator": lambda **o: sphcore.Interpolator(X, 0.1, **o),
+    "Interpolator.interpolate": lambda **o: sphcore.Interpolator(X, 0.1).interpolate(F, AT, volumes=V, **o),
+    "Interpolator.gradient": lambda **o: sphcore.Interpolator(X, 0.1).gradient(F, AT, volumes=V, **o),
+    "Interpolator.to_grid": lambda **o: sphcore.Interpolator(X, np.full(N, 0.1)).to_grid(
+        F, *GRID, volumes=V, **o
+    ),
+}
+CONSTRUCTING = ["interpolate", "gradient", "density", "divergence", "curl", "to_grid", "Interpolator"]
+CORRECTED = [
+    "interpolate",
+    "gradient",
+    "divergence",
+    "curl",
+    "to_grid",
+    "to_grid-h_per_particle",
+    "Interpolator.interpolate",
+    "Interpolator.gradient",
+    "Interpolator.to_grid",
+]
+# (argument, one of its names, whether None is one of its choices, the calls that take it)
+CHOICE_ARGUMENTS = [
+    ("kernel", "m4", False, CONSTRUCTING),
+    ("h_mode", "gather", False, CONSTRUCTING),
+    ("correction", "linear", True, CORRECTED),
+    ("method", "gather", False, ["to_grid", "to_grid-h_per_particle", "Interpolator.to_grid"]),
+]
+
+
+def _wrong_types(name, none_is_a_choice):
+    values = [3, 1.5, False, [name], (name,), name.encode()]
+    return values if none_is_a_choice else [*values, None]
+
+
+@pytest.mark.parametrize(
+    "call, argument, value",
+    [
+        pytest.param(call, argument, value, id=f"{call}-{argument}-{value!r}")
+        for argument, name, none_ok, calls in CHOICE_ARGUMENTS
+        for call in calls
+        for value in _wrong_types(name, none_ok)
+    ],
+)
+def test_choice_of_the_wrong_type_is_a_type_error(call, argument, value):
+    with pytest.raises(TypeError) as caught:
+        CHOICE_CALLS[call](**{argument: value})
+    message = str(caught.value)
+    assert f"`{argument}`" in message, message
+    assert f"got {type(value).__name__} {value!r}" in message, message
+    if argument != "kernel":  # kernel() says "a kernel name (str) or a Kernel"
+        assert "must be one of" in message, message
+
+
+@pytest.mark.parametrize(
+    "call, argument",
+    [
+        pytest.param(call, argument, id=f"{call}-{argument}")
+        for argument, _, _, calls in CHOICE_ARGUMENTS
+        for call in calls
+    ],
+)
+def test_choice_of_an_unknown_name_is_a_value_error(call, argument):
+    with pytest.raises(ValueError) as caught:
+        CHOICE_CALLS[call](**{argument: "no_such_choice"})
+    message = str(caught.value)
+    assert f"`{argument}`" in message, message
+    assert "'no_such_choice'" in message, message
+
+
 @pytest.mark.parametrize("workers", [0, -2])
 def test_workers_values(workers):
     with pytest.raises(ValueError, match=rf"`workers` must be >= 1, or -1 for all cores, got {workers}"):

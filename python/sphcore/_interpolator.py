@@ -1215,6 +1215,8 @@ class Interpolator:
         """
         box, counts = _grid_spec(bounds, shape, self.dim)
         require_choice("method", method, ("auto", "scatter", "gather"))
+        if "correction" in options:  # checked here: the scatter path below does not read it
+            require_correction(options["correction"], (None, "linear"))
         normalize = require_flag("normalize", normalize)
         scatter_ok = self._h_mode == SmoothingMode.scatter and not any(
             options.get(key) not in (None, False) for key in ("correction", "h_query", "diagnostics")

@@ -194,11 +194,18 @@ def physical_memory() -> int:
         return 2**40
 
 
-def require_choice(name: str, value: Any, choices: tuple[Any, ...]) -> Any:
-    if not any(value is c or (isinstance(value, str) and value == c) for c in choices):
-        listed = ", ".join(repr(c) for c in choices)
-        raise ValueError(f"`{name}` must be one of {listed}, got {value!r}")
-    return value
+def require_choice(name: str, value: Any, choices: tuple[str | None, ...]) -> Any:
+    """`value` if it is one of `choices` (names, and None where None is one of them).
+
+    A string that names none of them is a ValueError; anything else (a number, None where None is
+    not a choice, a list, bytes) is a TypeError.
+    """
+    if any(value is c or (isinstance(value, str) and value == c) for c in choices):
+        return value
+    listed = ", ".join(repr(c) for c in choices)
+    if not isinstance(value, str):
+        raise TypeError(f"`{name}` must be one of {listed}, got {_describe(value)}")
+    raise ValueError(f"`{name}` must be one of {listed}, got {value!r}")
 
 
 # The engine's options: one vocabulary. The compiled enums are bound under the names users write,
