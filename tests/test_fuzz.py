@@ -26,6 +26,7 @@ from hypothesis import strategies as st
 
 import interp_reference as ref
 import sphcore
+from conftest import CANONICAL_NAMES
 
 TOL = 1e-12
 
@@ -42,25 +43,9 @@ def fuzz(examples: int) -> settings:
     )
 
 
-KERNELS = [
-    "cubic_spline_liu",
-    "quartic_spline_efg",
-    "exponential",
-    "lorentzian",
-    "lorentzian_smooth",
-    "m4",
-    "m5",
-    "m6",
-    "wendland_c2",
-    "wendland_c4",
-    "wendland_c6",
-    "gaussian",
-]
-
-
 @st.composite
 def kernels(draw):
-    name = draw(st.sampled_from(KERNELS))
+    name = draw(st.sampled_from(CANONICAL_NAMES))
     if name == "exponential":
         params = {"alpha": draw(st.floats(0.05, 3.0)), "squared": draw(st.booleans())}
     elif name in ("lorentzian", "lorentzian_smooth"):
@@ -353,8 +338,9 @@ def test_to_grid(p, side, method, normalize):
     check(got.reshape(values.shape), values, vw_a)
 
 
-@pytest.mark.parametrize("name", KERNELS)
+@pytest.mark.parametrize("name", CANONICAL_NAMES)
 def test_every_kernel_is_drawn(name):
-    """The fuzzing covers every kernel of the registry (a new kernel must be added above)."""
+    """The fuzzing covers every kernel of the registry (a new kernel must be added to
+    CANONICAL_NAMES in conftest.py)."""
     assert name in sphcore.kernel_names()
-    assert sorted(KERNELS) == sorted(sphcore.kernel_names())
+    assert sorted(CANONICAL_NAMES) == sorted(sphcore.kernel_names())
