@@ -41,6 +41,44 @@ double box_distance2(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, const
   return d2;
 }
 
+// (original index, shift in periods per axis) of particle images.
+using Images = std::set<std::pair<long, std::array<long, 3>>>;
+
+// Adds the images in the grid's slots [begin, end), moved by `shift`, to `visited`, checking that
+// none is there already.
+template <class Grid>
+void record_images(const Grid& grid, const std::array<double, 3>& length, sphcore::Index begin,
+                   sphcore::Index end, const Eigen::Vector3d& shift, Images& visited) {
+  for (sphcore::Index s = begin; s < end; ++s) {
+    std::array<long, 3> k{};
+    for (int a = 0; a < 3; ++a) k[a] = length[a] > 0 ? std::lround(shift[a] / length[a]) : 0;
+    CHECK(visited.insert({long(grid.order()[s]), k}).second);  // no image twice
+  }
+}
+
+// The brute-force scan: every image of every particle, up to `periods` periods away on each
+// periodic axis, that lies within reach(i) of the box [lo, hi] must be in `visited`.
+template <class Reach>
+void check_images_in_reach_visited(const Points3& x, const std::array<double, 3>& length, int periods,
+                                   const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, Reach reach,
+                                   const Images& visited) {
+  for (long i = 0; i < long(x.rows()); ++i) {
+    const double r = reach(i);
+    for (int kx = -periods; kx <= periods; ++kx)
+      for (int ky = -periods; ky <= periods; ++ky)
+        for (int kz = -periods; kz <= periods; ++kz) {
+          const std::array<long, 3> k{kx, ky, kz};
+          Eigen::Vector3d p = x.row(i).transpose();
+          bool allowed = true;
+          for (int a = 0; a < 3; ++a) {
+            if (length[a] > 0) p[a] += k[a] * length[a];
+            else allowed = allowed && k[a] == 0;
+          }
+          if (allowed && box_distance2(lo, hi, p) <= r * r * (1 - 1e-9)) CHECK(visited.count({i, k}) == 1);
+        }
+  }
+}
+
 void check_contract(const Points3& x, const std::array<double, 3>& length, double cell, std::mt19937_64& rng) {
   sphcore::PeriodicBox<3> box;
   box.length = length;
@@ -54,30 +92,11 @@ void check_contract(const Points3& x, const std::array<double, 3>& length, doubl
       hi[a] = lo[a] + (trial % 2 ? size(rng) : 0.0);
     }
     const double radius = 0.02 + 0.2 * (trial % 7) / 7.0;
-    // (original index, shift) of every visited particle image.
-    std::set<std::pair<long, std::array<long, 3>>> visited;
-    auto record = [&](sphcore::Index begin, sphcore::Index end, const Eigen::Vector3d& shift) {
-      for (sphcore::Index s = begin; s < end; ++s) {
-        std::array<long, 3> k{};
-        for (int a = 0; a < 3; ++a) k[a] = length[a] > 0 ? std::lround(shift[a] / length[a]) : 0;
-        CHECK(visited.insert({long(grid.order()[s]), k}).second);  // no image twice
-      }
-    };
-    grid.for_each_candidate_range(lo, hi, radius, record);
-    for (long i = 0; i < long(x.rows()); ++i)
-      for (int kx = -2; kx <= 2; ++kx)
-        for (int ky = -2; ky <= 2; ++ky)
-          for (int kz = -2; kz <= 2; ++kz) {
-            const std::array<long, 3> k{kx, ky, kz};
-            Eigen::Vector3d p = x.row(i).transpose();
-            bool allowed = true;
-            for (int a = 0; a < 3; ++a) {
-              if (length[a] > 0) p[a] += k[a] * length[a];
-              else allowed = allowed && k[a] == 0;
-            }
-            if (!allowed) continue;
-            if (box_distance2(lo, hi, p) <= radius * radius * (1 - 1e-9)) CHECK(visited.count({i, k}) == 1);
-          }
+    Images visited;
+    grid.for_each_candidate_range(lo, hi, radius, [&](sphcore::Index b, sphcore::Index e, const Eigen::Vector3d& shift) {
+      record_images(grid, length, b, e, shift, visited);
+    });
+    check_images_in_reach_visited(x, length, 2, lo, hi, [&](long) { return radius; }, visited);
     // The near walk, where it applies, visits the same particles (without periodic axes).
     std::set<long> near, general;
     for (const auto& entry : visited) general.insert(entry.first);
@@ -150,31 +169,13 @@ TEST_CASE("levelled grid: levels of h, every slot once, and every particle in it
     for (int trial = 0; trial < 100; ++trial) {
       Eigen::Vector3d y;
       for (int a = 0; a < 3; ++a) y[a] = length[a] > 0 ? u(rng) * length[a] : q(rng);
-      std::set<std::pair<long, std::array<long, 3>>> visited;
+      Images visited;
       for (int l = 0; l < grid.levels(); ++l)
         grid.for_each_range(l, y, y, R * grid.level_h_max(l), trial % 2 == 0,
                             [&](sphcore::Index b, sphcore::Index e, const Eigen::Vector3d& shift) {
-                              for (sphcore::Index s = b; s < e; ++s) {
-                                std::array<long, 3> k{};
-                                for (int a = 0; a < 3; ++a)
-                                  k[a] = length[a] > 0 ? std::lround(shift[a] / length[a]) : 0;
-                                CHECK(visited.insert({long(grid.order()[s]), k}).second);
-                              }
+                              record_images(grid, length, b, e, shift, visited);
                             });
-      for (long i = 0; i < long(x.rows()); ++i)
-        for (int kx = -1; kx <= 1; ++kx)
-          for (int ky = -1; ky <= 1; ++ky)
-            for (int kz = -1; kz <= 1; ++kz) {
-              const std::array<long, 3> k{kx, ky, kz};
-              Eigen::Vector3d p = x.row(i).transpose();
-              bool allowed = true;
-              for (int a = 0; a < 3; ++a) {
-                if (length[a] > 0) p[a] += k[a] * length[a];
-                else allowed = allowed && k[a] == 0;
-              }
-              if (allowed && (p - y).squaredNorm() <= R * h(i) * R * h(i) * (1 - 1e-9))
-                CHECK(visited.count({i, k}) == 1);
-            }
+      check_images_in_reach_visited(x, length, 1, y, y, [&](long i) { return R * h(i); }, visited);
     }
   }
 }
