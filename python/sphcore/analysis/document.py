@@ -9,9 +9,10 @@ from __future__ import annotations
 import base64
 import html
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence, Union
+from typing import Union
 
 __all__ = ["BulletList", "Document", "Figure", "Heading", "Paragraph", "Table", "alt_text", "anchor"]
 
@@ -151,7 +152,7 @@ class Document:
             lines.append("")
         for index, block in enumerate(self.blocks):
             if isinstance(block, Heading):
-                lines += [f"<a id=\"{anchors[index]}\"></a>", "", f"{'#' * block.level} {block.text}", ""]
+                lines += [f'<a id="{anchors[index]}"></a>', "", f"{'#' * block.level} {block.text}", ""]
             elif isinstance(block, Paragraph):
                 lines += [block.text, ""]
             elif isinstance(block, BulletList):
@@ -161,7 +162,9 @@ class Document:
                     lines += [f"*{block.caption}*", ""]
                 lines.append("| " + " | ".join(block.header) + " |")
                 lines.append("|" + "|".join("---" for _ in block.header) + "|")
-                lines += ["| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |" for row in block.rows]
+                lines += [
+                    "| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |" for row in block.rows
+                ]
                 lines.append("")
             else:
                 rel = block.path.relative_to(relative_to).as_posix()
