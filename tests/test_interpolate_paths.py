@@ -247,6 +247,8 @@ def test_an_unknown_instruction_set_fails_the_import_naming_it():
     import sys
 
     env = dict(os.environ, SPHCORE_SIMD="sse9")
-    run = subprocess.run([sys.executable, "-c", "import sphcore"], env=env, capture_output=True, text=True)
+    run = subprocess.run(
+        [sys.executable, "-c", "import sphcore"], check=False, env=env, capture_output=True, text=True
+    )
     assert run.returncode != 0
     assert "SPHCORE_SIMD must be portable, avx2 or avx512 (or unset), got 'sse9'" in run.stderr

@@ -490,7 +490,6 @@ class NeighbourSum {
     }
 
     detail::Interrupt interrupt(should_stop);
-    const Simd simd = detail::simd_selected();
     {
       std::exception_ptr error;
 SPHCORE_OMP(parallel for schedule(dynamic, 1) num_threads(detail::usable_threads(threads)))
@@ -498,20 +497,17 @@ SPHCORE_OMP(parallel for schedule(dynamic, 1) num_threads(detail::usable_threads
         if (interrupt.stopped()) continue;
         try {
           const Index p0 = task * run, p1 = std::min(shape[0], p0 + run);
-          // The task compiled for the call's instruction set (its loops over grid points vectorise).
-          lanes::with_lanes(simd, [&](auto) {
-            for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
-              const Index entry = entries[e];
-              const Index s = entry_particle[entry];
-              const double h = particle_h(s);
-              Point pos;
-              for (int a = 0; a < D; ++a) pos[a] = search_.coordinate(a)[s];
-              pos[0] += entry_shift[entry];
-              const ScatterParticle particle{pos, (R * h) * (R * h) * (1 + 1e-12), 1.0 / h,
-                                             sigma * detail::inverse_power<D>(h), weight[s], weighted.data() + s * nf};
-              scatter_axis<0>(kernel, particle, grid, lo, spacing, shape, p0, p1, nf, 0.0, Index(0), values, sums);
-            }
-          });
+          for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
+            const Index entry = entries[e];
+            const Index s = entry_particle[entry];
+            const double h = particle_h(s);
+            Point pos;
+            for (int a = 0; a < D; ++a) pos[a] = search_.coordinate(a)[s];
+            pos[0] += entry_shift[entry];
+            const ScatterParticle particle{pos, (R * h) * (R * h) * (1 + 1e-12), 1.0 / h,
+                                           sigma * detail::inverse_power<D>(h), weight[s], weighted.data() + s * nf};
+            scatter_axis<0>(kernel, particle, grid, lo, spacing, shape, p0, p1, nf, 0.0, Index(0), values, sums);
+          }
           interrupt.poll();
         } catch (...) {
 SPHCORE_OMP(critical(sphcore_scatter_error))
@@ -1761,15 +1757,11 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
                      bool with_weight, Candidates& cand, Index* k) const {
     lanes::with_lanes(simd, [&](auto lanes) {
       using L = decltype(lanes);
-      const bool s = p.slot != nullptr;
       switch (count) {
-#define SPHCORE_RANGE_CASE(G)                                                                          \
-  case G:                                                                                              \
-    if (with_weight)                                                                                   \
-      return s ? compact_range_lanes<L, G, true, true>(p, ys, cut2, slot_size, cand, k)                \
-               : compact_range_lanes<L, G, true, false>(p, ys, cut2, slot_size, cand, k);              \
-    return s ? compact_range_lanes<L, G, false, true>(p, ys, cut2, slot_size, cand, k)                 \
-             : compact_range_lanes<L, G, false, false>(p, ys, cut2, slot_size, cand, k);
+#define SPHCORE_RANGE_CASE(G)                                                                \
+  case G:                                                                                    \
+    return with_weight ? compact_range_lanes<L, G, true>(p, ys, cut2, slot_size, cand, k)   \
+                       : compact_range_lanes<L, G, false>(p, ys, cut2, slot_size, cand, k);
         SPHCORE_RANGE_CASE(1)
         SPHCORE_RANGE_CASE(2)
         SPHCORE_RANGE_CASE(3)
@@ -1797,8 +1789,8 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
   }
 
   // The range compaction for G queries at once, eight candidates at a time: each candidate
-  // group is loaded once for all G (W: with V_j; S: with the slots).
-  template <class L, int G, bool W, bool S>
+  // group is loaded once for all G (W: with V_j; with the slots when the pass has them).
+  template <class L, int G, bool W>
   SPHCORE_ALWAYS_INLINE void compact_range_lanes(const RangePass& p, const Point* ys, const double* cut2,
                                                  Index slot_size, Candidates& cand, Index* count) const {
     using V = typename L::V;
@@ -1828,7 +1820,7 @@ SPHCORE_OMP(critical(sphcore_interpolate_error))
           L::compress_store(r2s + k[q], in, r2);
           L::compress_store(pa + k[q], in, fv);
           if (W) L::compress_store(pw + k[q], in, wv);
-          if (S) L::compress_indices(inside + k[q], in, p.slot + s);
+          if (p.slot) L::compress_indices(inside + k[q], in, p.slot + s);
           k[q] += lanes::count(in);
         }
       }
