@@ -4,6 +4,8 @@ loop. Giving every query the same h_query forces the point loop on the same sums
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 
@@ -141,33 +143,38 @@ def test_line_loop_identical_for_any_workers(options):
 
 _SIMD_SETS = ("portable", "avx2", "avx512")
 
-_CAPPED_SCRIPT = """
-import sys, numpy as np, sphcore
-assert sphcore.vector_loops == sys.argv[3], (sphcore.vector_loops, sys.argv[3])
-data = np.load(sys.argv[1])
-out = {}
-for name in ("m4", "wendland_c4"):
-    for box in (None, 1.0):
-        key = f"{name}-{box}"
-        out[key] = sphcore.interpolate(
-            data["x"], data["f"], 0.07, data["at"], kernel=name, volumes=data["v"], box=box
-        )
-        out[key + "-shepard"] = sphcore.interpolate(
-            data["x"], data["f"], 0.07, data["at"], kernel=name, volumes=data["v"], box=box, normalize=True
-        )
-        out[key + "-gather"] = sphcore.interpolate(
-            data["x"], data["f"], data["h"], data["at"], kernel=name, volumes=data["v"], box=box,
-            h_mode="gather", h_query=data["hq"],
-        )
-        out[key + "-scatter"] = sphcore.interpolate(
-            data["x"], data["f"], data["h"], data["at"], kernel=name, volumes=data["v"], box=box
-        )
-        out[key + "-symmetric"] = sphcore.interpolate(
-            data["x"], data["f"], data["h"], data["at"], kernel=name, volumes=data["v"], box=box,
-            h_mode="symmetric", h_query=data["hq"],
-        )
-np.savez(sys.argv[2], **out)
-"""
+
+def _simd_results(data):
+    # The calls compared across instruction sets, run the same way in this process and in the
+    # fresh one (which gets this function's source): every lanes path, two kernels, open and
+    # periodic.
+    import sphcore
+
+    out = {}
+    for name in ("m4", "wendland_c4"):
+        for box in (None, 1.0):
+            common = dict(kernel=name, volumes=data["v"], box=box)
+            one_h = (data["x"], data["f"], 0.07, data["at"])
+            own_h = (data["x"], data["f"], data["h"], data["at"])
+            key = f"{name}-{box}"
+            out[key] = sphcore.interpolate(*one_h, **common)
+            out[key + "-shepard"] = sphcore.interpolate(*one_h, normalize=True, **common)
+            out[key + "-gather"] = sphcore.interpolate(*own_h, h_mode="gather", h_query=data["hq"], **common)
+            out[key + "-scatter"] = sphcore.interpolate(*own_h, **common)
+            out[key + "-symmetric"] = sphcore.interpolate(
+                *own_h, h_mode="symmetric", h_query=data["hq"], **common
+            )
+    return out
+
+
+_CAPPED_SCRIPT = (
+    "import sys\n"
+    "import numpy as np\n"
+    "import sphcore\n"
+    "assert sphcore.vector_loops == sys.argv[3], (sphcore.vector_loops, sys.argv[3])\n"
+    + inspect.getsource(_simd_results)
+    + "np.savez(sys.argv[2], **_simd_results(np.load(sys.argv[1])))\n"
+)
 
 
 @pytest.mark.parametrize("simd", _SIMD_SETS)
@@ -201,44 +208,10 @@ def test_every_instruction_set_agrees_with_this_process(tmp_path, simd):
         env=env,
     )
     capped = np.load(tmp_path / "out.npz")
-    for name in ("m4", "wendland_c4"):
-        for box in (None, 1.0):
-            key = f"{name}-{box}"
-            common = dict(kernel=name, volumes=data["v"], box=box)
-            np.testing.assert_allclose(
-                sphcore.interpolate(x, data["f"], 0.07, data["at"], **common),
-                capped[key],
-                rtol=1e-13,
-                atol=1e-15,
-            )
-            np.testing.assert_allclose(
-                sphcore.interpolate(x, data["f"], 0.07, data["at"], normalize=True, **common),
-                capped[key + "-shepard"],
-                rtol=1e-13,
-                atol=1e-15,
-            )
-            np.testing.assert_allclose(
-                sphcore.interpolate(
-                    x, data["f"], data["h"], data["at"], h_mode="gather", h_query=data["hq"], **common
-                ),
-                capped[key + "-gather"],
-                rtol=1e-13,
-                atol=1e-15,
-            )
-            np.testing.assert_allclose(
-                sphcore.interpolate(x, data["f"], data["h"], data["at"], **common),
-                capped[key + "-scatter"],
-                rtol=1e-13,
-                atol=1e-15,
-            )
-            np.testing.assert_allclose(
-                sphcore.interpolate(
-                    x, data["f"], data["h"], data["at"], h_mode="symmetric", h_query=data["hq"], **common
-                ),
-                capped[key + "-symmetric"],
-                rtol=1e-13,
-                atol=1e-15,
-            )
+    here = _simd_results(data)
+    assert sorted(here) == sorted(capped.files)
+    for key, value in here.items():
+        np.testing.assert_allclose(value, capped[key], rtol=1e-13, atol=1e-15, err_msg=key)
 
 
 def test_an_unknown_instruction_set_fails_the_import_naming_it():
