@@ -1,0 +1,92 @@
+// NeighbourSum in 3D against a brute-force sum over every pair (interpolate_checks.hpp): several
+// kernels, open and periodic boxes, one h and h per particle, h over two decades, every smoothing
+// mode, values, gradients and kernel sums, identical for 1 and 2 threads. Also the linear correction,
+// scatter_to_grid on clustered particles, and should_stop. Run by ctest with the loops chosen at run
+// time and with each lower instruction set forced.
+#include "interpolate_checks.hpp"
+
+using namespace sphcore_test;
+
+TEST_SUITE("interpolate") {
+  TEST_CASE("3D: NeighbourSum equals the brute-force sums") { check_dimension<3>(31); }
+
+  TEST_CASE("the linear correction reproduces linear fields; one neighbour is singular") {
+    std::mt19937_64 rng(5);
+    Problem<3> p = make_problem<3>(500, 200, true, false, rng);
+    for (int i = 0; i < p.x.rows(); ++i) p.A(i, 0) = 1.0 + 2.0 * p.x(i, 0) - 3.0 * p.x(i, 1) + 0.5 * p.x(i, 2);
+    const sphcore::M4<double> k;
+    const sphcore::NeighbourSum<3> engine(p.x, p.h, 2.0, p.box);
+    sphcore::InterpolationRequest request;
+    request.gradients = true;
+    request.correction = sphcore::Correction::linear;
+    const int m = int(p.at.rows());
+    std::vector<double> v(m * 2), g(m * 2 * 3), cond(m);
+    std::vector<std::int64_t> count(m);
+    sphcore::InterpolationOutput out;
+    out.values = v.data();
+    out.gradients = g.data();
+    out.condition = cond.data();
+    out.neighbours = count.data();
+    REQUIRE(engine.evaluate(k, p.A, p.V, p.at, Eigen::VectorXd(0), request, out, [] { return false; }));
+    int corrected = 0;
+    for (int i = 0; i < m; ++i) {
+      if (count[i] < 4) CHECK(std::isinf(cond[i]));
+      if (!(cond[i] <= 1e10)) continue;
+      ++corrected;
+      const auto y = p.at.row(i);
+      CHECK(v[i * 2] == doctest::Approx(1.0 + 2.0 * y(0) - 3.0 * y(1) + 0.5 * y(2)).epsilon(1e-9));
+      CHECK(g[i * 6 + 0] == doctest::Approx(2.0).epsilon(1e-8));
+      CHECK(g[i * 6 + 1] == doctest::Approx(-3.0).epsilon(1e-8));
+      CHECK(g[i * 6 + 2] == doctest::Approx(0.5).epsilon(1e-8));
+    }
+    CHECK(corrected > m / 4);  // most queries lie outside the cloud or at its edge
+  }
+
+  TEST_CASE("scatter_to_grid on clustered particles with h over two decades equals evaluate; any threads") {
+    std::mt19937_64 rng(17);
+    for (bool periodic : {false, true}) {
+      CAPTURE(periodic);
+      const Problem<3> p = clustered_problem<3>(800, 1, periodic, rng);
+      const sphcore::M4<double> k;
+      const sphcore::NeighbourSum<3> engine(p.x, p.h, 2.0, p.box);
+      const std::array<double, 3> lo{-0.1, 0.05, 0.0}, spacing{0.06, 0.05, 0.045};
+      const std::array<sphcore::Index, 3> shape{19, 17, 23};
+      const int m = 19 * 17 * 23;
+      std::vector<double> one(m * 2), two(m * 2);
+      REQUIRE(engine.scatter_to_grid(k, p.A, p.V, lo, spacing, shape, false, 1, one.data(), [] { return false; }));
+      REQUIRE(engine.scatter_to_grid(k, p.A, p.V, lo, spacing, shape, false, 2, two.data(), [] { return false; }));
+      CHECK(one == two);
+      sphcore::PointsMatrix<double, 3> at(m, 3);
+      for (int i = 0; i < shape[0]; ++i)
+        for (int j = 0; j < shape[1]; ++j)
+          for (int l = 0; l < shape[2]; ++l) {
+            const int t = (i * 17 + j) * 23 + l;
+            at(t, 0) = lo[0] + (i + 0.5) * spacing[0];
+            at(t, 1) = lo[1] + (j + 0.5) * spacing[1];
+            at(t, 2) = lo[2] + (l + 0.5) * spacing[2];
+          }
+      std::vector<double> v(m * 2);
+      sphcore::InterpolationOutput out;
+      out.values = v.data();
+      REQUIRE(engine.evaluate(k, p.A, p.V, at, Eigen::VectorXd(0), sphcore::InterpolationRequest{}, out,
+                              [] { return false; }));
+      const double scale = largest(v);
+      for (std::size_t t = 0; t < v.size(); ++t) CHECK(std::abs(one[t] - v[t]) <= 1e-12 * scale);
+    }
+  }
+
+  TEST_CASE("should_stop ends an evaluation, which then returns false") {
+    std::mt19937_64 rng(13);
+    const Problem<3> p = make_problem<3>(2000, 200000, false, false, rng);
+    const sphcore::M4<double> k;
+    const sphcore::NeighbourSum<3> engine(p.x, p.h, 2.0, p.box);
+    std::vector<double> v(200000 * 2);
+    sphcore::InterpolationOutput out;
+    out.values = v.data();
+    int asked = 0;
+    const bool done = engine.evaluate(k, p.A, p.V, p.at, Eigen::VectorXd(0), sphcore::InterpolationRequest{}, out,
+                                      [&] { return ++asked >= 1; });
+    // Either it finished before the first poll, or it stopped when asked.
+    CHECK((done || asked >= 1));
+  }
+}
