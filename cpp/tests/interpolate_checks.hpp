@@ -17,7 +17,6 @@
 
 namespace sphcore_test {
 
-
 template <int D>
 struct Problem {
   sphcore::PointsMatrix<double, D> x, at;
@@ -143,8 +142,8 @@ void check_levels(const Kernel& k, bool periodic, std::mt19937_64& rng) {
   CHECK(engine.search().levels() >= 5);
   const int m = int(p.at.rows()), nf = int(p.A.cols());
   const double hq = 0.03;
-  for (auto mode : {sphcore::SmoothingMode::particle, sphcore::SmoothingMode::symmetric,
-                    sphcore::SmoothingMode::query}) {
+  for (auto mode :
+       {sphcore::SmoothingMode::particle, sphcore::SmoothingMode::symmetric, sphcore::SmoothingMode::query}) {
     std::vector<double> bv, bg, bs;
     brute_force<D>(k, p, bv, bg, bs, mode, hq);
     for (bool gradients : {false, true}) {
@@ -168,8 +167,10 @@ void check_levels(const Kernel& k, bool periodic, std::mt19937_64& rng) {
         if (gradients)
           for (int t = 0; t < m * nf * D; ++t) CHECK(std::abs(g[t] - bg[t]) <= 1e-12 * gs);
         for (int t = 0; t < m; ++t) CHECK(std::abs(ks[t] - bs[t]) <= 1e-12 * largest(bs));
-        if (threads == 1) first = v;
-        else CHECK(first == v);  // bit-identical for any thread count
+        if (threads == 1)
+          first = v;
+        else
+          CHECK(first == v);  // bit-identical for any thread count
       }
     }
   }

@@ -254,7 +254,8 @@ void check_all_paths(const Kernel& k) {
         std::vector<double> ks;
         const std::vector<double> v = evaluate_on(s, k, *c.set, *c.engine, c.mode, c.hq, fields, 1, &ks);
         for (std::size_t t = 0; t < v.size(); ++t) CHECK(std::abs(v[t] - portable[t]) <= 1e-14 * vs);
-        for (std::size_t t = 0; t < ks.size(); ++t) CHECK(std::abs(ks[t] - ks_portable[t]) <= 1e-14 * scale(ks_portable));
+        for (std::size_t t = 0; t < ks.size(); ++t)
+          CHECK(std::abs(ks[t] - ks_portable[t]) <= 1e-14 * scale(ks_portable));
         CHECK(evaluate_on(s, k, *c.set, *c.engine, c.mode, c.hq, fields, 2) == v);  // any thread count
       }
     }

@@ -47,8 +47,8 @@ using Images = std::set<std::pair<long, std::array<long, 3>>>;
 // Adds the images in the grid's slots [begin, end), moved by `shift`, to `visited`, checking that
 // none is there already.
 template <class Grid>
-void record_images(const Grid& grid, const std::array<double, 3>& length, sphcore::Index begin,
-                   sphcore::Index end, const Eigen::Vector3d& shift, Images& visited) {
+void record_images(const Grid& grid, const std::array<double, 3>& length, sphcore::Index begin, sphcore::Index end,
+                   const Eigen::Vector3d& shift, Images& visited) {
   for (sphcore::Index s = begin; s < end; ++s) {
     std::array<long, 3> k{};
     for (int a = 0; a < 3; ++a) k[a] = length[a] > 0 ? std::lround(shift[a] / length[a]) : 0;
@@ -71,8 +71,10 @@ void check_images_in_reach_visited(const Points3& x, const std::array<double, 3>
           Eigen::Vector3d p = x.row(i).transpose();
           bool allowed = true;
           for (int a = 0; a < 3; ++a) {
-            if (length[a] > 0) p[a] += k[a] * length[a];
-            else allowed = allowed && k[a] == 0;
+            if (length[a] > 0)
+              p[a] += k[a] * length[a];
+            else
+              allowed = allowed && k[a] == 0;
           }
           if (allowed && box_distance2(lo, hi, p) <= r * r * (1 - 1e-9)) CHECK(visited.count({i, k}) == 1);
         }
@@ -93,9 +95,10 @@ void check_contract(const Points3& x, const std::array<double, 3>& length, doubl
     }
     const double radius = 0.02 + 0.2 * (trial % 7) / 7.0;
     Images visited;
-    grid.for_each_candidate_range(lo, hi, radius, [&](sphcore::Index b, sphcore::Index e, const Eigen::Vector3d& shift) {
-      record_images(grid, length, b, e, shift, visited);
-    });
+    grid.for_each_candidate_range(lo, hi, radius,
+                                  [&](sphcore::Index b, sphcore::Index e, const Eigen::Vector3d& shift) {
+                                    record_images(grid, length, b, e, shift, visited);
+                                  });
     check_images_in_reach_visited(x, length, 2, lo, hi, [&](long) { return radius; }, visited);
     // The near walk, where it applies, visits the same particles (without periodic axes).
     std::set<long> near, general;

@@ -116,8 +116,8 @@ class PyNeighbourSum {
   }
 
   DoubleArray scatter_to_grid(const DoubleArray& fields, const DoubleArray& volumes, const DoubleArray& lo,
-                              const DoubleArray& spacing, const py::array_t<std::int64_t, py::array::c_style |
-                                                                                  py::array::forcecast>& shape,
+                              const DoubleArray& spacing,
+                              const py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>& shape,
                               bool normalize, int threads) const {
     require_rows("fields", fields, 2, n_);
     require_rows("volumes", volumes, 1, n_);
@@ -189,8 +189,7 @@ void register_interpolate(py::module_& m) {
   // The options' one vocabulary: each enum is bound under the names users write in Python
   // (h_mode="scatter", correction="bonet_lok"), in the order the facade lists them. sphcore's
   // _validation.py checks the user's string against these names and passes the member through.
-  py::enum_<sphcore::SmoothingMode>(m, "SmoothingMode",
-                                    "Whose smoothing length a pair (query point, particle j) uses.")
+  py::enum_<sphcore::SmoothingMode>(m, "SmoothingMode", "Whose smoothing length a pair (query point, particle j) uses.")
       .value("scatter", sphcore::SmoothingMode::particle, "The particle's own h_j (SPLASH's and sarracen's).")
       .value("gather", sphcore::SmoothingMode::query, "The query point's h.")
       .value("symmetric", sphcore::SmoothingMode::symmetric, "The mean of the two, (h + h_j) / 2.");

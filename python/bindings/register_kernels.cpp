@@ -97,14 +97,16 @@ DoubleArray grad_w(const AnyKernel& kernel, const DoubleArray& dx, const DoubleA
   return out;
 }
 
-#define SPHCORE_UNARY(method) \
-  [](const PyKernel& k, const DoubleArray& q, int dim) { \
-    return map_unary(k.kernel, q, dim, [](const auto& kk, double x, auto d) { return kk.template method<decltype(d)::value>(x); }); \
+#define SPHCORE_UNARY(method)                                                                                     \
+  [](const PyKernel& k, const DoubleArray& q, int dim) {                                                          \
+    return map_unary(k.kernel, q, dim,                                                                            \
+                     [](const auto& kk, double x, auto d) { return kk.template method<decltype(d)::value>(x); }); \
   }
-#define SPHCORE_BINARY(method) \
-  [](const PyKernel& k, const DoubleArray& r, const DoubleArray& h, int dim) { \
-    return map_binary(k.kernel, r, h, dim, \
-                      [](const auto& kk, double x, double hh, auto d) { return kk.template method<decltype(d)::value>(x, hh); }); \
+#define SPHCORE_BINARY(method)                                                               \
+  [](const PyKernel& k, const DoubleArray& r, const DoubleArray& h, int dim) {               \
+    return map_binary(k.kernel, r, h, dim, [](const auto& kk, double x, double hh, auto d) { \
+      return kk.template method<decltype(d)::value>(x, hh);                                  \
+    });                                                                                      \
   }
 
 }  // namespace
@@ -132,19 +134,24 @@ void register_kernels(py::module_& m) {
                                for (const auto& p : sphcore::kernel_params(k.kernel)) out[p.name] = p.value;
                                return out;
                              })
-      .def("sigma",
-           [](const PyKernel& k, int dim) { return std::visit([&](const auto& kk) { return kk.sigma(dim); }, k.kernel); },
-           py::arg("dim"))
-      .def("radial_moment",
-           [](const PyKernel& k, double power, int dim) {
-             return std::visit([&](const auto& kk) { return kk.radial_moment(power, dim); }, k.kernel);
-           },
-           py::arg("power"), py::arg("dim"))
-      .def("moment",
-           [](const PyKernel& k, double order, int dim) {
-             return std::visit([&](const auto& kk) { return kk.moment(order, dim); }, k.kernel);
-           },
-           py::arg("order"), py::arg("dim"))
+      .def(
+          "sigma",
+          [](const PyKernel& k, int dim) {
+            return std::visit([&](const auto& kk) { return kk.sigma(dim); }, k.kernel);
+          },
+          py::arg("dim"))
+      .def(
+          "radial_moment",
+          [](const PyKernel& k, double power, int dim) {
+            return std::visit([&](const auto& kk) { return kk.radial_moment(power, dim); }, k.kernel);
+          },
+          py::arg("power"), py::arg("dim"))
+      .def(
+          "moment",
+          [](const PyKernel& k, double order, int dim) {
+            return std::visit([&](const auto& kk) { return kk.moment(order, dim); }, k.kernel);
+          },
+          py::arg("order"), py::arg("dim"))
       .def("f", SPHCORE_UNARY(f), py::arg("q"), py::arg("dim"))
       .def("df", SPHCORE_UNARY(df), py::arg("q"), py::arg("dim"))
       .def("d2f", SPHCORE_UNARY(d2f), py::arg("q"), py::arg("dim"))
@@ -153,8 +160,10 @@ void register_kernels(py::module_& m) {
       .def("d2Wdr2", SPHCORE_BINARY(d2Wdr2), py::arg("r"), py::arg("h"), py::arg("dim"))
       .def("dWdh", SPHCORE_BINARY(dWdh), py::arg("r"), py::arg("h"), py::arg("dim"))
       .def("laplacianW", SPHCORE_BINARY(laplacianW), py::arg("r"), py::arg("h"), py::arg("dim"))
-      .def("gradW", [](const PyKernel& k, const DoubleArray& dx, const DoubleArray& h) { return grad_w(k.kernel, dx, h); },
-           py::arg("dx"), py::arg("h"));
+      .def(
+          "gradW",
+          [](const PyKernel& k, const DoubleArray& dx, const DoubleArray& h) { return grad_w(k.kernel, dx, h); },
+          py::arg("dx"), py::arg("h"));
 
   m.def(
       "kernel_catalogue",

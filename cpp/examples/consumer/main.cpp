@@ -3,9 +3,8 @@
 // their summation density and a field's gradient with NeighbourSum on two threads.
 #include <cmath>
 #include <cstdio>
-#include <vector>
-
 #include <sphcore/sphcore.hpp>
+#include <vector>
 
 int main() {
   const sphcore::M4<double> kernel;
@@ -19,8 +18,8 @@ int main() {
   }
   const Eigen::Vector3d dx(0.2, 0.1, -0.3);
   const Eigen::Vector3d grad = kernel.gradW<3>(dx, h);
-  std::printf("sphcore %s: M4 sigma_3 = %.15g, integral of W over R^3 = %.12f\n", sphcore::version,
-              kernel.sigma(3), integral);
+  std::printf("sphcore %s: M4 sigma_3 = %.15g, integral of W over R^3 = %.12f\n", sphcore::version, kernel.sigma(3),
+              integral);
   std::printf("W(dx) = %.10g, gradW(dx) = (%.10g, %.10g, %.10g)\n", kernel.W<3>(dx.norm(), h), grad.x(), grad.y(),
               grad.z());
 

@@ -158,7 +158,7 @@ class PairRecords {
 /// The centred moments of the corrections (see the header comment), all divided by s0.
 template <int D>
 struct CentredMoments {
-  Vector<double, D> centroid = Vector<double, D>::Zero();                  // c, relative to y
+  Vector<double, D> centroid = Vector<double, D>::Zero();                        // c, relative to y
   Eigen::Matrix<double, D, D> covariance = Eigen::Matrix<double, D, D>::Zero();  // C
   Eigen::Matrix<double, D, D> bonet_lok = Eigen::Matrix<double, D, D>::Zero();   // G
   double bonet_lok_size = 0;  // sum V_j (|g_j| + W_j |s1| / s0) |e_j| / s0

@@ -20,8 +20,7 @@ using Vector = Eigen::Matrix<Scalar, D, 1>;
 
 /// Fields, #N by F, row-major (one particle per row).
 template <class Scalar>
-using FieldsRef =
-    Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
+using FieldsRef = Eigen::Ref<const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
 
 /// Output fields, #M by F, row-major.
 template <class Scalar>

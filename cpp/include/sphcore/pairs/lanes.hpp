@@ -43,6 +43,15 @@
 #else
 #define SPHCORE_ALWAYS_INLINE inline
 #endif
+// Around code that passes lanes between functions that are always inlined: GCC's note that an
+// AVX-512 value is passed with another ABI without AVX-512 (-Wpsabi) does not apply there.
+#if defined(__GNUC__) && !defined(__clang__)
+#define SPHCORE_LANES_CODE_BEGIN _Pragma("GCC diagnostic push") _Pragma("GCC diagnostic ignored \"-Wpsabi\"")
+#define SPHCORE_LANES_CODE_END _Pragma("GCC diagnostic pop")
+#else
+#define SPHCORE_LANES_CODE_BEGIN
+#define SPHCORE_LANES_CODE_END
+#endif
 
 namespace sphcore {
 
@@ -97,7 +106,9 @@ inline Simd simd_selected() {
 }
 
 // The fixed order in which the eight partial sums of a pair loop are combined.
-inline double combine_lanes(const double* p) { return ((p[0] + p[4]) + (p[2] + p[6])) + ((p[1] + p[5]) + (p[3] + p[7])); }
+inline double combine_lanes(const double* p) {
+  return ((p[0] + p[4]) + (p[2] + p[6])) + ((p[1] + p[5]) + (p[3] + p[7]));
+}
 
 }  // namespace detail
 
@@ -151,11 +162,14 @@ struct Portable {
     }                                       \
     return r;                               \
   }
+  // (unformatted: clang-format would read x * y as a declaration)
+  // clang-format off
   SPHCORE_PORTABLE_BINARY(add, x + y)
   SPHCORE_PORTABLE_BINARY(sub, x - y)
   SPHCORE_PORTABLE_BINARY(mul, x * y)
   SPHCORE_PORTABLE_BINARY(max, x > y ? x : y)
 #undef SPHCORE_PORTABLE_BINARY
+  // clang-format on
   /// a b + c (fused where the compiler contracts).
   static V fmadd(const V& a, const V& b, const V& c) {
     V r;
@@ -265,10 +279,18 @@ struct Avx2 {
     _mm256_maskstore_pd(p, first(n, 0), a.lo);
     _mm256_maskstore_pd(p + 4, first(n, 4), a.hi);
   }
-  SPHCORE_TARGET_AVX2 static V add(const V& a, const V& b) { return {_mm256_add_pd(a.lo, b.lo), _mm256_add_pd(a.hi, b.hi)}; }
-  SPHCORE_TARGET_AVX2 static V sub(const V& a, const V& b) { return {_mm256_sub_pd(a.lo, b.lo), _mm256_sub_pd(a.hi, b.hi)}; }
-  SPHCORE_TARGET_AVX2 static V mul(const V& a, const V& b) { return {_mm256_mul_pd(a.lo, b.lo), _mm256_mul_pd(a.hi, b.hi)}; }
-  SPHCORE_TARGET_AVX2 static V max(const V& a, const V& b) { return {_mm256_max_pd(a.lo, b.lo), _mm256_max_pd(a.hi, b.hi)}; }
+  SPHCORE_TARGET_AVX2 static V add(const V& a, const V& b) {
+    return {_mm256_add_pd(a.lo, b.lo), _mm256_add_pd(a.hi, b.hi)};
+  }
+  SPHCORE_TARGET_AVX2 static V sub(const V& a, const V& b) {
+    return {_mm256_sub_pd(a.lo, b.lo), _mm256_sub_pd(a.hi, b.hi)};
+  }
+  SPHCORE_TARGET_AVX2 static V mul(const V& a, const V& b) {
+    return {_mm256_mul_pd(a.lo, b.lo), _mm256_mul_pd(a.hi, b.hi)};
+  }
+  SPHCORE_TARGET_AVX2 static V max(const V& a, const V& b) {
+    return {_mm256_max_pd(a.lo, b.lo), _mm256_max_pd(a.hi, b.hi)};
+  }
   SPHCORE_TARGET_AVX2 static V fmadd(const V& a, const V& b, const V& c) {
     return {_mm256_fmadd_pd(a.lo, b.lo, c.lo), _mm256_fmadd_pd(a.hi, b.hi, c.hi)};
   }
@@ -312,10 +334,10 @@ struct Avx2 {
                             _mm256_add_epi64(b, _mm256_set_epi64x(7, 6, 5, 4)));
   }
   SPHCORE_TARGET_AVX2 static int compress_indices(Index* p, Mask m, const Index* from) {
-    const __m256i lo = _mm256_maskload_epi64(reinterpret_cast<const long long*>(from),
-                                             _mm256_castpd_si256(lanes_of(m & 15u)));
-    const __m256i hi = _mm256_maskload_epi64(reinterpret_cast<const long long*>(from + 4),
-                                             _mm256_castpd_si256(lanes_of(m >> 4)));
+    const __m256i lo =
+        _mm256_maskload_epi64(reinterpret_cast<const long long*>(from), _mm256_castpd_si256(lanes_of(m & 15u)));
+    const __m256i hi =
+        _mm256_maskload_epi64(reinterpret_cast<const long long*>(from + 4), _mm256_castpd_si256(lanes_of(m >> 4)));
     return compress_vectors(p, m, lo, hi);
   }
   SPHCORE_TARGET_AVX2 static double sum(const V& a) {

@@ -313,8 +313,8 @@ class CellGrid {
 
   template <int Axis, class Visitor>
   void near_rows(const double (&d2)[D][2 * kNearCells + 1], const Index (&centre)[D], const int (&from)[D],
-                 const int (&to)[D],
-                 double reach2, Index base, double used, const Point& shift, Visitor& visitor) const {
+                 const int (&to)[D], double reach2, Index base, double used, const Point& shift,
+                 Visitor& visitor) const {
     if constexpr (Axis == 0) {
       // The cells of the row within reach are one run of offsets (d2 falls, then rises).
       int first = 2 * kNearCells + 1, last = -1;

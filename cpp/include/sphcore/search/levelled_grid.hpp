@@ -52,8 +52,8 @@ class LevelledGrid {
 
   /// positions #N by D; h of size 1 (one level) or N, finite and > 0; cells of each level at
   /// least R h_max(level) / cells_per_support wide, at most 4 n + 64 of them for n particles.
-  LevelledGrid(PointsRef<double, D> positions, ColumnRef<double> h, double support_radius,
-               const PeriodicBox<D>& box, double cells_per_support)
+  LevelledGrid(PointsRef<double, D> positions, ColumnRef<double> h, double support_radius, const PeriodicBox<D>& box,
+               double cells_per_support)
       : box_(box) {
     const Index n = positions.rows();
     if (h.size() != 1 && h.size() != n)

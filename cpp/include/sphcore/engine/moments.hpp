@@ -1,0 +1,138 @@
+// Every moment of a query's pairs (namespace detail): the values, gradients and the first pass
+// of the corrections, for any smoothing mode, on the levels' copied candidates. The pairs inside
+// the support go eight at a time through block_moments (pair_pass.hpp) into lane partial sums,
+// and with a correction each is recorded, in order, for its second pass. Values alone take the
+// point path (point_values.hpp).
+#pragma once
+
+#include <cstdint>
+
+#include "sphcore/engine/point_values.hpp"
+
+namespace sphcore {
+namespace detail {
+SPHCORE_LANES_CODE_BEGIN
+
+// block_moments on the block's pairs (the lanes after them zeroed), in the call's instruction
+// set; the block is then empty.
+template <int D, class Kernel>
+void flush_block(const Kernel& kernel, const Job<D>& job, Candidates<D>& cand, Accumulator<D>& acc) {
+  PairBlock<D>& b = cand.block;
+  const Index nf = job.nf;
+  for (int l = b.n; l < lanes::kWidth; ++l) {
+    for (int a = 0; a < D; ++a) b.dx[a][l] = 0;
+    b.r2[l] = b.inverse_h[l] = b.norm[l] = b.weight[l] = 0;
+    for (Index f = 0; f < nf; ++f) b.fields[f * lanes::kWidth + l] = 0;
+  }
+  lanes::with_lanes(job.simd, [&](auto) { block_moments(kernel, b, nf, cand.moments, acc); });
+  b.n = 0;
+}
+
+// The moments of the pairs of y with one level's copied candidates.
+template <SmoothingMode Mode, int D, class Kernel>
+void full_moments(const Kernel& kernel, const Job<D>& job, const Vector<double, D>& y, double hq, const LevelCopy<D>& c,
+                  Accumulator<D>& acc, Candidates<D>& cand) {
+  constexpr double R = double(Kernel::radius());
+  const Index nf = job.nf;
+  const double sigma = kernel.sigma(D);
+  const bool symmetric = job.mode == SmoothingMode::symmetric;
+  double query_inverse_h = 0, query_norm = 0, cut2 = 0;
+  if constexpr (Mode == SmoothingMode::query) {
+    query_inverse_h = 1.0 / hq;
+    query_norm = sigma * inverse_power<D>(hq);
+    cut2 = (R * hq) * (R * hq) * (1 + 1e-12);
+  }
+  const Index n = c.size, capacity = c.capacity;
+  const double* X[D];
+  for (int a = 0; a < D; ++a) X[a] = c.x[a].data();
+  const double* weight = c.weight.data();
+  const double* weighted = c.weighted.data();
+
+  for (Index t = 0; t < n; ++t) {
+    Vector<double, D> dx;
+    double r2 = 0;
+    for (int a = 0; a < D; ++a) {
+      dx[a] = y[a] - X[a][t];
+      r2 += dx[a] * dx[a];
+    }
+    double inverse_h, norm;
+    if constexpr (Mode == SmoothingMode::query) {
+      if (r2 > cut2) continue;
+      inverse_h = query_inverse_h;
+      norm = query_norm;
+    } else if (!symmetric) {
+      if (r2 > c.reach2[t]) continue;
+      inverse_h = c.inverse_h[t];
+      norm = c.norm[t];
+    } else {
+      const double hij = 0.5 * (hq + c.h[t]);
+      const double reach = R * hij;
+      if (r2 > reach * reach * (1 + 1e-12)) continue;
+      inverse_h = 1.0 / hij;
+      norm = sigma * inverse_power<D>(hij);
+    }
+    PairBlock<D>& b = cand.block;
+    const int l = b.n++;
+    for (int a = 0; a < D; ++a) b.dx[a][l] = dx[a];
+    b.r2[l] = r2;
+    b.inverse_h[l] = inverse_h;
+    b.norm[l] = norm;
+    b.weight[l] = weight[t];
+    for (Index f = 0; f < nf; ++f) b.fields[f * lanes::kWidth + l] = weighted[f * capacity + t];
+    if (b.n == lanes::kWidth) flush_block(kernel, job, cand, acc);
+  }
+}
+
+// Accumulates the moments of query i.
+template <Moments Mo, SmoothingMode Mode, int D, class Kernel>
+void query(const Kernel& kernel, const Job<D>& job, Index i, Accumulator<D>& acc, Candidates<D>& cand) {
+  const LevelledGrid<D>& search = job.search;
+  constexpr double R = double(Kernel::radius());
+  const Index nf = job.nf;
+  acc.reset(nf, Mo, job.request.correction != Correction::none);
+  const Vector<double, D> y = job.at.row(i).transpose();
+  const double hq = job.h_query.size() == 1 ? job.h_query(0) : (job.h_query.size() ? job.h_query(i) : 0.0);
+  const double sigma = kernel.sigma(D);
+  const bool symmetric = job.mode == SmoothingMode::symmetric;
+  // The search radius on level l is R (cq h_q + cp h_max(l)).
+  double search_radius = 0, query_inverse_h = 0, query_norm = 0, cut2 = 0, cq = 1, cp = 0;
+  if constexpr (Mode == SmoothingMode::query) {
+    search_radius = R * hq;
+    query_inverse_h = 1.0 / hq;
+    query_norm = sigma * inverse_power<D>(hq);
+    cut2 = search_radius * search_radius * (1 + 1e-12);
+  } else if (!symmetric) {
+    cq = 0;
+    cp = 1;
+  } else {
+    cq = 0.5;
+    cp = 0.5;
+  }
+  constexpr bool per_particle = Mode != SmoothingMode::query;
+
+  if constexpr (Mo == Moments::values && Mode == SmoothingMode::query) {
+    values_at_point(kernel, job, y, search_radius, query_inverse_h, query_norm, cut2, acc, cand);
+    return;
+  } else if constexpr (Mo == Moments::values) {
+    own_values_at_point(kernel, job, y, hq, cq, cp, acc, cand);
+    return;
+  }
+
+  // The candidates of the query's Where, level by level (each level's copy shared while the
+  // queries stay in its cell).
+  Where<D>& where = cand.next();
+  locate(search, y, R, hq, cq, cp, where);
+  refresh_copies(job, where, per_particle, cand);
+  cand.block.start(job.nf);
+  cand.moments.start(job.nf);
+  for (int l = 0; l < search.levels(); ++l) {
+    if (!(where.active >> l & 1u)) continue;
+    full_moments<Mode>(kernel, job, y, hq, cand.copies[static_cast<std::size_t>(l)], acc, cand);
+  }
+  if (cand.block.n > 0) flush_block(kernel, job, cand, acc);
+  cand.moments.finish(acc);
+}
+
+SPHCORE_LANES_CODE_END
+}  // namespace detail
+}  // namespace sphcore
