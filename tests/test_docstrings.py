@@ -19,7 +19,14 @@ import pytest
 sphcore = pytest.importorskip("sphcore")
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
-MODULES = ["sphcore", "sphcore._interpolation", "sphcore._interpolator", "sphcore.kernels"]
+MODULES = [
+    "sphcore",
+    "sphcore._diagnostics",
+    "sphcore._grids",
+    "sphcore._interpolation",
+    "sphcore._interpolator",
+    "sphcore.kernels",
+]
 FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 
 
