@@ -25,6 +25,7 @@ MODULES = [
     "sphcore._grids",
     "sphcore._interpolation",
     "sphcore._interpolator",
+    "sphcore._particles",
     "sphcore.kernels",
 ]
 FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
@@ -56,7 +57,13 @@ def test_every_public_function_has_examples() -> None:
         if callable(value) and ">>>" not in (value.__doc__ or ""):
             missing.append(name)
         if isinstance(value, type):
-            for attribute, member in vars(value).items():
+            # The class's own members and those it inherits from sphcore's classes (Interpolator
+            # is built from several), not those of builtins such as tuple.
+            members = {}
+            for cls in reversed(value.__mro__):
+                if cls.__module__.startswith("sphcore"):
+                    members.update(vars(cls))
+            for attribute, member in members.items():
                 if attribute.startswith("_") or not (callable(member) or isinstance(member, property)):
                     continue
                 if ">>>" not in (getattr(member, "__doc__", None) or ""):
