@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike
 from ._core import Correction, SmoothingMode
 from ._diagnostics import Diagnostics, WithDiagnostics
 from ._grids import _grid_spec, grid_points
-from ._particles import BinnedParticles, BoxLike, KernelLike, _columns
+from ._particles import BoxLike, KernelLike, _columns
 from ._validation import (
     FloatArray,
     require_choice,
@@ -58,13 +58,13 @@ from ._validation import (
     require_grid_size,
     require_per_particle,
     require_positive,
-    require_vectors,
 )
+from ._vector_calculus import VectorCalculus
 
 __all__ = ["BoxLike", "Diagnostics", "Interpolator", "KernelLike", "WithDiagnostics", "grid_points"]
 
 
-class Interpolator(BinnedParticles):
+class Interpolator(VectorCalculus):
     r"""Particles binned once (a uniform cell grid), then any number of summations on them.
 
     Parameters
@@ -542,168 +542,6 @@ class Interpolator(BinnedParticles):
             workers=workers,
         )
         return (vals[:, 0], diag) if diag is not None else vals[:, 0]
-
-    @overload
-    def divergence(
-        self,
-        vectors: ArrayLike,
-        at: ArrayLike | None = None,
-        *,
-        diagnostics: Literal[False] = False,
-        **options: Any,
-    ) -> FloatArray: ...
-
-    @overload
-    def divergence(
-        self,
-        vectors: ArrayLike,
-        at: ArrayLike | None = None,
-        *,
-        diagnostics: Literal[True],
-        **options: Any,
-    ) -> WithDiagnostics: ...
-
-    @overload
-    def divergence(
-        self,
-        vectors: ArrayLike,
-        at: ArrayLike | None = None,
-        *,
-        diagnostics: bool = False,
-        **options: Any,
-    ) -> FloatArray | WithDiagnostics: ...
-
-    def divergence(
-        self, vectors: ArrayLike, at: ArrayLike | None = None, **options: Any
-    ) -> FloatArray | WithDiagnostics:
-        r"""Divergence of a vector field at the points ``at``.
-
-        Parameters
-        ----------
-        vectors : array_like
-            The vector field at the particles, shape (N, D).
-        at : array_like, optional
-            Query points, shape (M, D); default the particles.
-        **options
-            The keyword options of :meth:`gradient`: ``volumes`` or ``masses`` and
-            ``densities``, ``h_query``, ``normalize``, ``correction``, ``diagnostics``,
-            ``max_condition``, ``workers``.
-
-        Returns
-        -------
-        ndarray or (ndarray, Diagnostics)
-            Shape (M,); with ``diagnostics=True`` the tuple ``(result, Diagnostics)``.
-
-        Raises
-        ------
-        ValueError
-            For ``vectors`` not of shape (N, D), and as :meth:`gradient`.
-
-        Notes
-        -----
-        The trace of the gradient: :math:`\nabla \cdot \mathbf{A} = \sum_a \partial A_a / \partial y_a`.
-
-        Examples
-        --------
-        >>> rng = np.random.default_rng(2)
-        >>> x = rng.random((3000, 2))
-        >>> v = np.stack([2 * x[:, 0], 3 * x[:, 1]], axis=1)            # div v = 5
-        >>> interp = sphcore.Interpolator(x, h=0.04)
-        >>> np.round(interp.divergence(v, [[0.5, 0.5]], volumes=np.full(3000, 1 / 3000),
-        ...                            correction="linear"), 6)
-        array([5.])
-        """
-        field = require_vectors("vectors", vectors, self.n, self.dim)
-        out = self.gradient(field, at, **options)
-        grads, diag = out if isinstance(out, tuple) else (out, None)
-        result = np.trace(grads, axis1=1, axis2=2).copy()
-        return (result, diag) if diag is not None else result
-
-    @overload
-    def curl(
-        self,
-        vectors: ArrayLike,
-        at: ArrayLike | None = None,
-        *,
-        diagnostics: Literal[False] = False,
-        **options: Any,
-    ) -> FloatArray: ...
-
-    @overload
-    def curl(
-        self,
-        vectors: ArrayLike,
-        at: ArrayLike | None = None,
-        *,
-        diagnostics: Literal[True],
-        **options: Any,
-    ) -> WithDiagnostics: ...
-
-    @overload
-    def curl(
-        self,
-        vectors: ArrayLike,
-        at: ArrayLike | None = None,
-        *,
-        diagnostics: bool = False,
-        **options: Any,
-    ) -> FloatArray | WithDiagnostics: ...
-
-    def curl(
-        self, vectors: ArrayLike, at: ArrayLike | None = None, **options: Any
-    ) -> FloatArray | WithDiagnostics:
-        r"""Curl of a vector field at the points ``at`` (2D or 3D).
-
-        Parameters
-        ----------
-        vectors : array_like
-            The vector field at the particles, shape (N, D), D = 2 or 3.
-        at : array_like, optional
-            Query points, shape (M, D); default the particles.
-        **options
-            The keyword options of :meth:`gradient`.
-
-        Returns
-        -------
-        ndarray or (ndarray, Diagnostics)
-            Shape (M, 3) in 3D; in 2D the scalar :math:`\partial A_y/\partial x - \partial
-            A_x/\partial y`, shape (M,). With ``diagnostics=True`` the tuple
-            ``(result, Diagnostics)``.
-
-        Raises
-        ------
-        ValueError
-            In 1D, for ``vectors`` not of shape (N, D), and as :meth:`gradient`.
-
-        Notes
-        -----
-        From the gradient :math:`G_{ab} = \partial A_a / \partial y_b`:
-        :math:`\nabla \times \mathbf{A} = (G_{zy} - G_{yz}, G_{xz} - G_{zx}, G_{yx} - G_{xy})`.
-
-        Examples
-        --------
-        >>> rng = np.random.default_rng(3)
-        >>> x = rng.random((3000, 2))
-        >>> v = np.stack([-x[:, 1], x[:, 0]], axis=1)                   # a rigid rotation, curl 2
-        >>> interp = sphcore.Interpolator(x, h=0.04)
-        >>> np.round(interp.curl(v, [[0.5, 0.5]], volumes=np.full(3000, 1 / 3000),
-        ...                      correction="linear"), 6)
-        array([2.])
-        """
-        if self.dim == 1:
-            raise ValueError(
-                f"`curl` needs 2 or 3 dimensions, got positions of shape {self._positions.shape}"
-            )
-        field = require_vectors("vectors", vectors, self.n, self.dim)
-        out = self.gradient(field, at, **options)
-        g, diag = out if isinstance(out, tuple) else (out, None)  # g[:, component, derivative]
-        if self.dim == 2:
-            result = g[:, 1, 0] - g[:, 0, 1]
-        else:
-            result = np.stack(
-                [g[:, 2, 1] - g[:, 1, 2], g[:, 0, 2] - g[:, 2, 0], g[:, 1, 0] - g[:, 0, 1]], axis=1
-            )
-        return (result, diag) if diag is not None else result
 
     @overload
     def to_grid(
