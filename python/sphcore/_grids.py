@@ -1,17 +1,29 @@
-"""Regular grids: the cell centres of :func:`grid_points`, and the checks of the ``bounds`` and
-``shape`` that every gridding call shares."""
+"""Regular grids: the cell centres of :func:`grid_points`, and the sums on them, as the method
+``to_grid`` of :class:`~sphcore.Interpolator` (the mixin :class:`Gridding`) and as the one-call
+function :func:`to_grid`."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validation import FloatArray, as_float_array, require_grid_size
+from ._core import SmoothingMode
+from ._diagnostics import WithDiagnostics
+from ._particles import BinnedParticles, BoxLike, KernelLike, _columns
+from ._validation import (
+    FloatArray,
+    as_float_array,
+    require_choice,
+    require_correction,
+    require_fields,
+    require_flag,
+    require_grid_size,
+)
 
-__all__ = ["grid_points"]
+__all__ = ["Gridding", "grid_points", "to_grid"]
 
 
 def _grid_spec(bounds: Any, shape: Any, dim: int | None = None) -> tuple[FloatArray, tuple[int, ...]]:
@@ -81,3 +93,314 @@ def grid_points(bounds: ArrayLike, shape: Sequence[int]) -> FloatArray:
     axes = [lo + (np.arange(count) + 0.5) * ((hi - lo) / count) for (lo, hi), count in zip(box, counts)]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.ascontiguousarray(np.stack([m.reshape(-1) for m in mesh], axis=1))
+
+
+class Gridding(BinnedParticles):
+    """The sums on the cell centres of a regular grid, by scattering each particle over the cells
+    in its support or by :meth:`interpolate` at every centre; a base class of
+    :class:`~sphcore.Interpolator`, which provides that method."""
+
+    if TYPE_CHECKING:
+        # Interpolator.interpolate (overloaded on `diagnostics`), which the gathering path calls.
+        interpolate: Callable[..., FloatArray | WithDiagnostics]
+
+    @overload
+    def to_grid(
+        self,
+        values: ArrayLike,
+        bounds: Sequence[Sequence[float]],
+        shape: Sequence[int],
+        *,
+        method: str = "auto",
+        volumes: ArrayLike | None = None,
+        masses: ArrayLike | None = None,
+        densities: ArrayLike | None = None,
+        normalize: bool = False,
+        workers: int | None = None,
+        diagnostics: Literal[False] = False,
+        **options: Any,
+    ) -> FloatArray: ...
+
+    @overload
+    def to_grid(
+        self,
+        values: ArrayLike,
+        bounds: Sequence[Sequence[float]],
+        shape: Sequence[int],
+        *,
+        method: str = "auto",
+        volumes: ArrayLike | None = None,
+        masses: ArrayLike | None = None,
+        densities: ArrayLike | None = None,
+        normalize: bool = False,
+        workers: int | None = None,
+        diagnostics: Literal[True],
+        **options: Any,
+    ) -> WithDiagnostics: ...
+
+    @overload
+    def to_grid(
+        self,
+        values: ArrayLike,
+        bounds: Sequence[Sequence[float]],
+        shape: Sequence[int],
+        *,
+        method: str = "auto",
+        volumes: ArrayLike | None = None,
+        masses: ArrayLike | None = None,
+        densities: ArrayLike | None = None,
+        normalize: bool = False,
+        workers: int | None = None,
+        diagnostics: bool = False,
+        **options: Any,
+    ) -> FloatArray | WithDiagnostics: ...
+
+    def to_grid(
+        self,
+        values: ArrayLike,
+        bounds: Sequence[Sequence[float]],
+        shape: Sequence[int],
+        *,
+        method: str = "auto",
+        volumes: ArrayLike | None = None,
+        masses: ArrayLike | None = None,
+        densities: ArrayLike | None = None,
+        normalize: bool = False,
+        workers: int | None = None,
+        **options: Any,
+    ) -> FloatArray | WithDiagnostics:
+        """Values on the cell centres of a regular grid; see :func:`sphcore.to_grid`.
+
+        Parameters
+        ----------
+        values : array_like
+            The field at the particles, shape (N,) or (N, F).
+        bounds : sequence of (float, float)
+            ``(lo, hi)`` for each axis, D of them.
+        shape : sequence of int
+            Cells per axis, D of them.
+        method : {"auto", "scatter", "gather"}, optional
+            How the sums are formed; see :func:`sphcore.to_grid`.
+        volumes, masses, densities, normalize, workers
+            As in :meth:`interpolate`.
+        **options
+            Further options of :meth:`interpolate` (``correction``, ``h_query``,
+            ``diagnostics``, ``max_condition``); they make the method gather.
+
+        Returns
+        -------
+        ndarray or (ndarray, Diagnostics)
+            Shape ``shape``, or ``(*shape, F)`` for ``values`` of shape (N, F); with
+            ``diagnostics=True`` also a :class:`Diagnostics` over the flattened grid.
+
+        Raises
+        ------
+        ValueError
+            As :func:`sphcore.to_grid`.
+
+        Examples
+        --------
+        >>> x = (np.arange(100)[:, None] + 0.5) / 100
+        >>> interp = sphcore.Interpolator(x, h=0.012, box=1.0)
+        >>> np.round(interp.to_grid(np.ones(100), [(0, 1)], (4,), volumes=np.full(100, 0.01)), 2)
+        array([1., 1., 1., 1.])
+        """
+        box, counts = _grid_spec(bounds, shape, self.dim)
+        require_choice("method", method, ("auto", "scatter", "gather"))
+        if "correction" in options:  # checked here: the scatter path below does not read it
+            require_correction(options["correction"], (None, "linear"))
+        normalize = require_flag("normalize", normalize)
+        scatter_ok = self._h_mode == SmoothingMode.scatter and not any(
+            options.get(key) not in (None, False) for key in ("correction", "h_query", "diagnostics")
+        )
+        if method == "scatter" and not scatter_ok:
+            raise ValueError(
+                "method='scatter' needs h_mode='scatter' and no `correction`, `h_query` or `diagnostics`"
+            )
+        # With one h for every particle the gather loop is the faster one (it shares each line of
+        # cells' candidates among the grid points on it); with h per particle scattering wins.
+        constant_h = self._h.shape[0] == 1
+        fields = require_fields("values", values, self.n)
+        nf = 1 if fields.ndim == 1 else int(fields.shape[1])
+        if method == "gather" or not scatter_ok or (method == "auto" and constant_h):
+            # The grid's points (several copies while they are made) and the result.
+            require_grid_size(counts, 8 * (3 * self.dim + 2 * nf + 3))
+            out = self.interpolate(
+                values,
+                grid_points(box, counts),
+                volumes=volumes,
+                masses=masses,
+                densities=densities,
+                normalize=normalize,
+                workers=workers,
+                **options,
+            )
+            result, diag = out if isinstance(out, tuple) else (out, None)
+            result = result.reshape(counts + result.shape[1:])
+            return (result, diag) if diag is not None else result
+        unknown = set(options) - {"correction", "h_query", "diagnostics", "max_condition"}
+        if unknown:
+            raise TypeError(f"to_grid() got unexpected keyword arguments {sorted(unknown)}")
+        require_grid_size(counts, 8 * (nf + 2))
+        volume = self._volumes(volumes, masses, densities)
+        scaled_fields, scaled_volumes, field_exponents, volume_exponent = self._normalised(
+            _columns(fields), volume
+        )
+        spacing = (box[:, 1] - box[:, 0]) / np.array(counts, dtype=float)
+        lo = np.ldexp(box[:, 0], -self._shift)
+        scaled_spacing = np.ldexp(spacing, -self._shift)
+        if not (
+            np.all(np.isfinite(lo)) and np.all(np.isfinite(scaled_spacing)) and np.all(scaled_spacing > 0)
+        ):
+            raise ValueError(f"`bounds` {box.tolist()} are out of range for the smoothing lengths h")
+        grid = self._engine.scatter_to_grid(
+            scaled_fields,
+            scaled_volumes,
+            np.ascontiguousarray(lo),
+            np.ascontiguousarray(scaled_spacing),
+            np.array(counts, dtype=np.int64),
+            normalize,
+            self._workers_of(workers),
+        )
+        grid = self._physical(grid, field_exponents, None if normalize else volume_exponent)
+        return grid.reshape(counts) if fields.ndim == 1 else grid.reshape(counts + (nf,))
+
+
+@overload
+def to_grid(
+    positions: ArrayLike,
+    values: ArrayLike,
+    h: ArrayLike,
+    bounds: Sequence[Sequence[float]],
+    shape: Sequence[int],
+    *,
+    kernel: KernelLike = "m4",
+    box: BoxLike = None,
+    h_mode: str = "scatter",
+    method: str = "auto",
+    diagnostics: Literal[False] = False,
+    **options: Any,
+) -> FloatArray: ...
+
+
+@overload
+def to_grid(
+    positions: ArrayLike,
+    values: ArrayLike,
+    h: ArrayLike,
+    bounds: Sequence[Sequence[float]],
+    shape: Sequence[int],
+    *,
+    kernel: KernelLike = "m4",
+    box: BoxLike = None,
+    h_mode: str = "scatter",
+    method: str = "auto",
+    diagnostics: Literal[True],
+    **options: Any,
+) -> WithDiagnostics: ...
+
+
+@overload
+def to_grid(
+    positions: ArrayLike,
+    values: ArrayLike,
+    h: ArrayLike,
+    bounds: Sequence[Sequence[float]],
+    shape: Sequence[int],
+    *,
+    kernel: KernelLike = "m4",
+    box: BoxLike = None,
+    h_mode: str = "scatter",
+    method: str = "auto",
+    diagnostics: bool = False,
+    **options: Any,
+) -> FloatArray | WithDiagnostics: ...
+
+
+def to_grid(
+    positions: ArrayLike,
+    values: ArrayLike,
+    h: ArrayLike,
+    bounds: Sequence[Sequence[float]],
+    shape: Sequence[int],
+    *,
+    kernel: KernelLike = "m4",
+    box: BoxLike = None,
+    h_mode: str = "scatter",
+    method: str = "auto",
+    **options: Any,
+) -> FloatArray | WithDiagnostics:
+    """Interpolates ``values`` onto the cell centres of a regular grid (see :func:`grid_points`).
+
+    Parameters
+    ----------
+    positions : array_like
+        Particle positions, shape (N, D).
+    values : array_like
+        The field at the particles, shape (N,) or (N, F).
+    h : array_like
+        Smoothing length, a scalar or shape (N,).
+    bounds : sequence of (float, float)
+        ``(lo, hi)`` for each axis, D of them.
+    shape : sequence of int
+        Cells per axis, D of them.
+    kernel : str or Kernel, optional
+        The kernel; default ``"m4"``.
+    box : float or sequence of float or None, optional
+        Periodic box, as in :func:`interpolate`; give it for periodic data, or the cells near the
+        faces miss the particles across them.
+    h_mode : {"scatter", "gather", "symmetric"}, optional
+        As in :func:`interpolate`.
+    method : {"auto", "scatter", "gather"}, optional
+        ``"scatter"`` spreads each particle over the grid points in its support (scatter
+        smoothing lengths, plain or Shepard sums only); ``"gather"`` evaluates
+        :func:`interpolate` at every point; ``"auto"`` (default) gathers when one smoothing
+        length serves every particle (the faster loop then) and otherwise scatters whenever the
+        options allow it.
+    **options
+        The other keyword options of :func:`interpolate`: ``volumes`` or ``masses`` and
+        ``densities``, ``normalize``, ``correction``, ``h_query``, ``diagnostics``,
+        ``max_condition``, ``workers``.
+
+    Returns
+    -------
+    ndarray or (ndarray, Diagnostics)
+        Shape ``shape``, or ``(*shape, F)`` for ``values`` of shape (N, F), in axis order
+        (``result[ix, iy, iz]``); equal to rounding to :func:`interpolate` at
+        ``grid_points(bounds, shape)``. With ``diagnostics=True`` (gathering) also a
+        :class:`Diagnostics` over the flattened grid.
+
+    Raises
+    ------
+    ValueError
+        For bounds or a shape that do not match the positions' dimension, ``method="scatter"``
+        with options it cannot honour, a grid too large for the machine's memory (refused
+        before anything is allocated), and as :func:`interpolate`.
+    TypeError
+        For unknown keyword arguments, and as :func:`interpolate`.
+
+    Notes
+    -----
+    Each cell holds the sum of :func:`interpolate` at its centre; images of sarracen and SPLASH
+    are indexed ``[y, x]`` (``[z, y, x]``), so transpose to compare. sarracen normalises by
+    default: pass ``normalize=True`` for its numbers.
+
+    Examples
+    --------
+    >>> side = (np.arange(16) + 0.5) / 16
+    >>> x = np.stack(np.meshgrid(side, side, indexing="ij"), axis=-1).reshape(-1, 2)
+    >>> A = np.sin(2 * np.pi * x[:, 0])
+    >>> V = np.full(len(x), 1 / len(x))
+    >>> image = sphcore.to_grid(x, A, 0.08, [(0, 1), (0, 1)], (8, 4), volumes=V, box=1.0)
+    >>> image.shape
+    (8, 4)
+    >>> same = sphcore.interpolate(x, A, 0.08, sphcore.grid_points([(0, 1), (0, 1)], (8, 4)),
+    ...                            volumes=V, box=1.0)
+    >>> bool(np.allclose(image.reshape(-1), same))
+    True
+    """
+    from ._interpolator import Interpolator  # here: _interpolator imports this module
+
+    interp = Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode)
+    result: FloatArray | WithDiagnostics = interp.to_grid(values, bounds, shape, method=method, **options)
+    return result

@@ -6,11 +6,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any, Literal, overload
+from typing import Literal, overload
 
 from numpy.typing import ArrayLike
 
+from ._grids import to_grid
 from ._interpolator import (
     BoxLike,
     Diagnostics,
@@ -564,141 +564,3 @@ def density(
     return _interpolator(positions, h, kernel, box, h_mode).density(
         masses, at, h_query=h_query, diagnostics=diagnostics, workers=workers
     )
-
-
-@overload
-def to_grid(
-    positions: ArrayLike,
-    values: ArrayLike,
-    h: ArrayLike,
-    bounds: Sequence[Sequence[float]],
-    shape: Sequence[int],
-    *,
-    kernel: KernelLike = "m4",
-    box: BoxLike = None,
-    h_mode: str = "scatter",
-    method: str = "auto",
-    diagnostics: Literal[False] = False,
-    **options: Any,
-) -> FloatArray: ...
-
-
-@overload
-def to_grid(
-    positions: ArrayLike,
-    values: ArrayLike,
-    h: ArrayLike,
-    bounds: Sequence[Sequence[float]],
-    shape: Sequence[int],
-    *,
-    kernel: KernelLike = "m4",
-    box: BoxLike = None,
-    h_mode: str = "scatter",
-    method: str = "auto",
-    diagnostics: Literal[True],
-    **options: Any,
-) -> WithDiagnostics: ...
-
-
-@overload
-def to_grid(
-    positions: ArrayLike,
-    values: ArrayLike,
-    h: ArrayLike,
-    bounds: Sequence[Sequence[float]],
-    shape: Sequence[int],
-    *,
-    kernel: KernelLike = "m4",
-    box: BoxLike = None,
-    h_mode: str = "scatter",
-    method: str = "auto",
-    diagnostics: bool = False,
-    **options: Any,
-) -> FloatArray | WithDiagnostics: ...
-
-
-def to_grid(
-    positions: ArrayLike,
-    values: ArrayLike,
-    h: ArrayLike,
-    bounds: Sequence[Sequence[float]],
-    shape: Sequence[int],
-    *,
-    kernel: KernelLike = "m4",
-    box: BoxLike = None,
-    h_mode: str = "scatter",
-    method: str = "auto",
-    **options: Any,
-) -> FloatArray | WithDiagnostics:
-    """Interpolates ``values`` onto the cell centres of a regular grid (see :func:`grid_points`).
-
-    Parameters
-    ----------
-    positions : array_like
-        Particle positions, shape (N, D).
-    values : array_like
-        The field at the particles, shape (N,) or (N, F).
-    h : array_like
-        Smoothing length, a scalar or shape (N,).
-    bounds : sequence of (float, float)
-        ``(lo, hi)`` for each axis, D of them.
-    shape : sequence of int
-        Cells per axis, D of them.
-    kernel : str or Kernel, optional
-        The kernel; default ``"m4"``.
-    box : float or sequence of float or None, optional
-        Periodic box, as in :func:`interpolate`; give it for periodic data, or the cells near the
-        faces miss the particles across them.
-    h_mode : {"scatter", "gather", "symmetric"}, optional
-        As in :func:`interpolate`.
-    method : {"auto", "scatter", "gather"}, optional
-        ``"scatter"`` spreads each particle over the grid points in its support (scatter
-        smoothing lengths, plain or Shepard sums only); ``"gather"`` evaluates
-        :func:`interpolate` at every point; ``"auto"`` (default) gathers when one smoothing
-        length serves every particle (the faster loop then) and otherwise scatters whenever the
-        options allow it.
-    **options
-        The other keyword options of :func:`interpolate`: ``volumes`` or ``masses`` and
-        ``densities``, ``normalize``, ``correction``, ``h_query``, ``diagnostics``,
-        ``max_condition``, ``workers``.
-
-    Returns
-    -------
-    ndarray or (ndarray, Diagnostics)
-        Shape ``shape``, or ``(*shape, F)`` for ``values`` of shape (N, F), in axis order
-        (``result[ix, iy, iz]``); equal to rounding to :func:`interpolate` at
-        ``grid_points(bounds, shape)``. With ``diagnostics=True`` (gathering) also a
-        :class:`Diagnostics` over the flattened grid.
-
-    Raises
-    ------
-    ValueError
-        For bounds or a shape that do not match the positions' dimension, ``method="scatter"``
-        with options it cannot honour, a grid too large for the machine's memory (refused
-        before anything is allocated), and as :func:`interpolate`.
-    TypeError
-        For unknown keyword arguments, and as :func:`interpolate`.
-
-    Notes
-    -----
-    Each cell holds the sum of :func:`interpolate` at its centre; images of sarracen and SPLASH
-    are indexed ``[y, x]`` (``[z, y, x]``), so transpose to compare. sarracen normalises by
-    default: pass ``normalize=True`` for its numbers.
-
-    Examples
-    --------
-    >>> side = (np.arange(16) + 0.5) / 16
-    >>> x = np.stack(np.meshgrid(side, side, indexing="ij"), axis=-1).reshape(-1, 2)
-    >>> A = np.sin(2 * np.pi * x[:, 0])
-    >>> V = np.full(len(x), 1 / len(x))
-    >>> image = sphcore.to_grid(x, A, 0.08, [(0, 1), (0, 1)], (8, 4), volumes=V, box=1.0)
-    >>> image.shape
-    (8, 4)
-    >>> same = sphcore.interpolate(x, A, 0.08, sphcore.grid_points([(0, 1), (0, 1)], (8, 4)),
-    ...                            volumes=V, box=1.0)
-    >>> bool(np.allclose(image.reshape(-1), same))
-    True
-    """
-    interp = Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode)
-    result: FloatArray | WithDiagnostics = interp.to_grid(values, bounds, shape, method=method, **options)
-    return result

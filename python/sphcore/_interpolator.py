@@ -39,23 +39,19 @@ Options:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any, Literal, overload
+from typing import Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._core import Correction, SmoothingMode
+from ._core import Correction
 from ._diagnostics import Diagnostics, WithDiagnostics
-from ._grids import _grid_spec, grid_points
+from ._grids import Gridding, grid_points
 from ._particles import BoxLike, KernelLike, _columns
 from ._validation import (
     FloatArray,
-    require_choice,
     require_correction,
     require_fields,
-    require_flag,
-    require_grid_size,
     require_per_particle,
     require_positive,
 )
@@ -64,7 +60,7 @@ from ._vector_calculus import VectorCalculus
 __all__ = ["BoxLike", "Diagnostics", "Interpolator", "KernelLike", "WithDiagnostics", "grid_points"]
 
 
-class Interpolator(VectorCalculus):
+class Interpolator(VectorCalculus, Gridding):
     r"""Particles binned once (a uniform cell grid), then any number of summations on them.
 
     Parameters
@@ -542,164 +538,3 @@ class Interpolator(VectorCalculus):
             workers=workers,
         )
         return (vals[:, 0], diag) if diag is not None else vals[:, 0]
-
-    @overload
-    def to_grid(
-        self,
-        values: ArrayLike,
-        bounds: Sequence[Sequence[float]],
-        shape: Sequence[int],
-        *,
-        method: str = "auto",
-        volumes: ArrayLike | None = None,
-        masses: ArrayLike | None = None,
-        densities: ArrayLike | None = None,
-        normalize: bool = False,
-        workers: int | None = None,
-        diagnostics: Literal[False] = False,
-        **options: Any,
-    ) -> FloatArray: ...
-
-    @overload
-    def to_grid(
-        self,
-        values: ArrayLike,
-        bounds: Sequence[Sequence[float]],
-        shape: Sequence[int],
-        *,
-        method: str = "auto",
-        volumes: ArrayLike | None = None,
-        masses: ArrayLike | None = None,
-        densities: ArrayLike | None = None,
-        normalize: bool = False,
-        workers: int | None = None,
-        diagnostics: Literal[True],
-        **options: Any,
-    ) -> WithDiagnostics: ...
-
-    @overload
-    def to_grid(
-        self,
-        values: ArrayLike,
-        bounds: Sequence[Sequence[float]],
-        shape: Sequence[int],
-        *,
-        method: str = "auto",
-        volumes: ArrayLike | None = None,
-        masses: ArrayLike | None = None,
-        densities: ArrayLike | None = None,
-        normalize: bool = False,
-        workers: int | None = None,
-        diagnostics: bool = False,
-        **options: Any,
-    ) -> FloatArray | WithDiagnostics: ...
-
-    def to_grid(
-        self,
-        values: ArrayLike,
-        bounds: Sequence[Sequence[float]],
-        shape: Sequence[int],
-        *,
-        method: str = "auto",
-        volumes: ArrayLike | None = None,
-        masses: ArrayLike | None = None,
-        densities: ArrayLike | None = None,
-        normalize: bool = False,
-        workers: int | None = None,
-        **options: Any,
-    ) -> FloatArray | WithDiagnostics:
-        """Values on the cell centres of a regular grid; see :func:`sphcore.to_grid`.
-
-        Parameters
-        ----------
-        values : array_like
-            The field at the particles, shape (N,) or (N, F).
-        bounds : sequence of (float, float)
-            ``(lo, hi)`` for each axis, D of them.
-        shape : sequence of int
-            Cells per axis, D of them.
-        method : {"auto", "scatter", "gather"}, optional
-            How the sums are formed; see :func:`sphcore.to_grid`.
-        volumes, masses, densities, normalize, workers
-            As in :meth:`interpolate`.
-        **options
-            Further options of :meth:`interpolate` (``correction``, ``h_query``,
-            ``diagnostics``, ``max_condition``); they make the method gather.
-
-        Returns
-        -------
-        ndarray or (ndarray, Diagnostics)
-            Shape ``shape``, or ``(*shape, F)`` for ``values`` of shape (N, F); with
-            ``diagnostics=True`` also a :class:`Diagnostics` over the flattened grid.
-
-        Raises
-        ------
-        ValueError
-            As :func:`sphcore.to_grid`.
-
-        Examples
-        --------
-        >>> x = (np.arange(100)[:, None] + 0.5) / 100
-        >>> interp = sphcore.Interpolator(x, h=0.012, box=1.0)
-        >>> np.round(interp.to_grid(np.ones(100), [(0, 1)], (4,), volumes=np.full(100, 0.01)), 2)
-        array([1., 1., 1., 1.])
-        """
-        box, counts = _grid_spec(bounds, shape, self.dim)
-        require_choice("method", method, ("auto", "scatter", "gather"))
-        if "correction" in options:  # checked here: the scatter path below does not read it
-            require_correction(options["correction"], (None, "linear"))
-        normalize = require_flag("normalize", normalize)
-        scatter_ok = self._h_mode == SmoothingMode.scatter and not any(
-            options.get(key) not in (None, False) for key in ("correction", "h_query", "diagnostics")
-        )
-        if method == "scatter" and not scatter_ok:
-            raise ValueError(
-                "method='scatter' needs h_mode='scatter' and no `correction`, `h_query` or `diagnostics`"
-            )
-        # With one h for every particle the gather loop is the faster one (it shares each line of
-        # cells' candidates among the grid points on it); with h per particle scattering wins.
-        constant_h = self._h.shape[0] == 1
-        fields = require_fields("values", values, self.n)
-        nf = 1 if fields.ndim == 1 else int(fields.shape[1])
-        if method == "gather" or not scatter_ok or (method == "auto" and constant_h):
-            # The grid's points (several copies while they are made) and the result.
-            require_grid_size(counts, 8 * (3 * self.dim + 2 * nf + 3))
-            out = self.interpolate(
-                values,
-                grid_points(box, counts),
-                volumes=volumes,
-                masses=masses,
-                densities=densities,
-                normalize=normalize,
-                workers=workers,
-                **options,
-            )
-            result, diag = out if isinstance(out, tuple) else (out, None)
-            result = result.reshape(counts + result.shape[1:])
-            return (result, diag) if diag is not None else result
-        unknown = set(options) - {"correction", "h_query", "diagnostics", "max_condition"}
-        if unknown:
-            raise TypeError(f"to_grid() got unexpected keyword arguments {sorted(unknown)}")
-        require_grid_size(counts, 8 * (nf + 2))
-        volume = self._volumes(volumes, masses, densities)
-        scaled_fields, scaled_volumes, field_exponents, volume_exponent = self._normalised(
-            _columns(fields), volume
-        )
-        spacing = (box[:, 1] - box[:, 0]) / np.array(counts, dtype=float)
-        lo = np.ldexp(box[:, 0], -self._shift)
-        scaled_spacing = np.ldexp(spacing, -self._shift)
-        if not (
-            np.all(np.isfinite(lo)) and np.all(np.isfinite(scaled_spacing)) and np.all(scaled_spacing > 0)
-        ):
-            raise ValueError(f"`bounds` {box.tolist()} are out of range for the smoothing lengths h")
-        grid = self._engine.scatter_to_grid(
-            scaled_fields,
-            scaled_volumes,
-            np.ascontiguousarray(lo),
-            np.ascontiguousarray(scaled_spacing),
-            np.array(counts, dtype=np.int64),
-            normalize,
-            self._workers_of(workers),
-        )
-        grid = self._physical(grid, field_exponents, None if normalize else volume_exponent)
-        return grid.reshape(counts) if fields.ndim == 1 else grid.reshape(counts + (nf,))
