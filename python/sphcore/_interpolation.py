@@ -1,7 +1,9 @@
 """SPH summation interpolation of particle fields at arbitrary points, one call at a time:
-:func:`interpolate`, :func:`gradient`, :func:`density`, :func:`divergence`, :func:`curl`,
-:func:`to_grid` and :func:`grid_points`. Each builds an :class:`~sphcore.Interpolator` (module
-``_interpolator``, where the options are described) for the call.
+:func:`interpolate`, :func:`gradient` and :func:`density` here, and :func:`divergence`,
+:func:`curl` (``_vector_calculus``), :func:`to_grid` and :func:`grid_points` (``_grids``)
+imported beside them, so that every function can be imported from this module. Each builds an
+:class:`~sphcore.Interpolator` (module ``_interpolator``, where the options are described) for
+the call.
 """
 
 from __future__ import annotations

@@ -1,6 +1,18 @@
 """SPH summation interpolation of particle fields at arbitrary points: :class:`Interpolator`, the
-particles binned once for many calls, and :class:`Diagnostics` (the functions of the same names in
-``_interpolation`` build one Interpolator per call).
+particles binned once for many calls (the one-call functions of the same names build one
+Interpolator per call).
+
+The class is put together from one module per topic:
+
+* ``_particles``: its base ``BinnedParticles``, the binning and what every method shares (the
+  checks of the arguments, the units the engine computes in, the call of the engine);
+* ``_interpolator`` (here): ``interpolate``, ``gradient`` and ``density``;
+* ``_vector_calculus``: ``divergence`` and ``curl``, with the one-call functions;
+* ``_grids``: ``to_grid`` and :func:`grid_points`, with the one-call ``to_grid``;
+* ``_diagnostics``: :class:`Diagnostics`.
+
+The one-call ``interpolate``, ``gradient`` and ``density`` are in ``_interpolation``, which also
+re-exports the other functions.
 
 For particles ``x_j`` with volumes ``V_j`` (given, or ``m_j / rho_j``) and a field ``A_j``::
 
