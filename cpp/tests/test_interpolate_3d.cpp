@@ -90,3 +90,54 @@ TEST_SUITE("interpolate") {
     CHECK((done || asked >= 1));
   }
 }
+
+TEST_SUITE("interpolate") {
+  TEST_CASE("values with each particle's own h: a point's value does not depend on the other points") {
+    // The scatter into the query points' grid: the grid follows the points given, the sums must not.
+    std::mt19937_64 rng(29);
+    Problem<3> p = clustered_problem<3>(700, 400, false, rng);
+    p.box.length[0] = 1.0;  // a mixed box: periodic along x only
+    const sphcore::Wendland<double, 4> k;
+    const sphcore::NeighbourSum<3> engine(p.x, p.h, double(k.radius()), p.box);
+    const int m = int(p.at.rows()), nf = int(p.A.cols());
+    auto values_at = [&](const sphcore::PointsMatrix<double, 3>& at, int threads) {
+      sphcore::InterpolationRequest request;
+      request.smoothing = sphcore::SmoothingMode::particle;
+      request.threads = threads;
+      std::vector<double> v(at.rows() * nf), ks(at.rows());
+      std::vector<std::int64_t> count(at.rows());
+      sphcore::InterpolationOutput out;
+      out.values = v.data();
+      out.kernel_sum = ks.data();
+      out.neighbours = count.data();
+      REQUIRE(engine.evaluate(k, p.A, p.V, at, Eigen::VectorXd(0), request, out, [] { return false; }));
+      v.insert(v.end(), ks.begin(), ks.end());
+      for (auto c : count) v.push_back(double(c));
+      return v;
+    };
+    std::vector<double> bv, bg, bs;
+    brute_force<3>(k, p, bv, bg, bs);
+    const std::vector<double> all = values_at(p.at, 2);
+    for (int t = 0; t < m * nf; ++t) CHECK(std::abs(all[t] - bv[t]) <= 1e-12 * largest(bv));
+    for (int t = 0; t < m; ++t) CHECK(std::abs(all[m * nf + t] - bs[t]) <= 1e-12 * largest(bs));
+    for (int stride : {1, 7, 400}) {
+      CAPTURE(stride);
+      const int count = (m + stride - 1) / stride;
+      sphcore::PointsMatrix<double, 3> some(count, 3);
+      for (int i = 0; i < count; ++i) some.row(i) = p.at.row(i * stride);
+      const std::vector<double> v = values_at(some, 1);
+      for (int i = 0; i < count; ++i) {
+        for (int f = 0; f < nf; ++f) CHECK(v[i * nf + f] == all[(i * stride) * nf + f]);
+        CHECK(v[count * nf + i] == all[m * nf + i * stride]);              // kernel sum
+        CHECK(v[count * (nf + 1) + i] == all[m * (nf + 1) + i * stride]);  // neighbours
+      }
+    }
+    // Every point in one place (a grid of no extent), and far outside the periodic axis.
+    sphcore::PointsMatrix<double, 3> same(5, 3);
+    for (int i = 0; i < 5; ++i) same.row(i) = p.at.row(3);
+    same(4, 0) += 3.0;  // three periods away along x
+    const std::vector<double> v = values_at(same, 2);
+    for (int i = 0; i < 5; ++i)
+      for (int f = 0; f < nf; ++f) CHECK(v[i * nf + f] == doctest::Approx(all[3 * nf + f]).epsilon(1e-13));
+  }
+}

@@ -44,7 +44,8 @@
 // accumulators, stopping), candidates.hpp (a query's candidates on each level), pair_pass.hpp
 // (the compaction and kernel passes in lanes), point_values.hpp (values at points), moments.hpp
 // (gradients and the corrections' moments), outputs.hpp (plain, Shepard and corrected outputs),
-// line_pass.hpp (one h for all queries), evaluate.hpp (the driver over threads) and
+// line_pass.hpp (one h for all queries), scatter_points.hpp (values with each particle's
+// own h, scattered into a grid of the queries), evaluate.hpp (the driver over threads) and
 // scatter_grid.hpp (scatter onto a grid).
 #pragma once
 

@@ -149,6 +149,7 @@ struct ParticleH {
   const double* sorted = nullptr;  // one per particle, or null for `constant`
   double constant = 1.0;
   double operator()(Index s) const { return sorted ? sorted[s] : constant; }
+  bool is_constant() const { return sorted == nullptr; }
 };
 
 template <int D>

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "sphcore/engine/line_pass.hpp"
+#include "sphcore/engine/scatter_points.hpp"
 
 namespace sphcore {
 namespace detail {
@@ -223,7 +224,12 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
   Interrupt interrupt(should_stop);
   job.interrupt = &interrupt;
   job.simd = std::min(simd_selected(), request.simd);
-  dispatch(kernel, moments, mode, job, query_order.data(), 0, m, usable_threads(request.threads));
+  if (mode == SmoothingMode::particle && moments == Moments::values && !particle_h.is_constant() && n > 0) {
+    // Values with each particle's own h: scattered into the queries' grid (scatter_points.hpp).
+    scatter_values(kernel, job, usable_threads(request.threads));
+  } else {
+    dispatch(kernel, moments, mode, job, query_order.data(), 0, m, usable_threads(request.threads));
+  }
   return !interrupt.stopped();
 }
 

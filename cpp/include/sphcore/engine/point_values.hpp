@@ -2,9 +2,10 @@
 // (gather), the cell rows near the query's cell (pruned by their exact distance to it) are listed
 // once per cell, and up to kGroup consecutive queries of one cell share one compaction pass over
 // them (pair_pass.hpp); the kernel and the sums then run on each query's packed pairs only. With
-// each particle's own h (scatter) or the pair's mean (symmetric), the pairs are compacted level by
-// level on the levels' copied candidates, each against its own support. One h for all queries on a
-// single-level search takes the line path instead (line_pass.hpp).
+// the pair's mean h (symmetric), the pairs are compacted level by level on the levels' copied
+// candidates, each against its own support (own_values_at_point, which also serves each
+// particle's own h; evaluate.hpp sends that case to scatter_points.hpp, whose work follows the
+// pairs). One h for all queries on a single-level search takes the line path (line_pass.hpp).
 #pragma once
 
 #include <algorithm>

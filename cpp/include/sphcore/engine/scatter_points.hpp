@@ -1,0 +1,311 @@
+// Values at arbitrary points with each particle's own smoothing length, by scattering (namespace
+// detail): the queries are sorted into a grid of cells, and each particle visits only the cells
+// its support reaches, axis by axis, with the reach left on the later axes shrunk by the distance
+// already used on the earlier ones (so the cells visited hug the sphere of its support), then tests
+// the queries of each cell in one contiguous loop. Unlike the point path (point_values.hpp), which
+// tests every particle of each level within that level's largest support of the query's cell, the
+// work follows the pairs: on clustered particles with h over decades this is what makes values at
+// points cost about what scatter_to_grid costs.
+//
+// Determinism: the tasks are the cells along axis 0; each particle image is listed under the tasks
+// it reaches, in slot order, and each task writes only its own queries. A query's sums are then
+// formed over the particles in slot order and their images in a fixed order, whatever the grid,
+// the other queries or the threads (a pair outside the support adds nothing, not even a rounding).
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <vector>
+
+#include "sphcore/engine/outputs.hpp"
+#include "sphcore/engine/pair_pass.hpp"
+
+namespace sphcore {
+namespace detail {
+
+// The queries sorted into a grid of cells (structure of arrays, in cell order).
+template <int D>
+struct QueryGrid {
+  std::array<double, D> lo{}, edge{}, length{};  // length: the period on a periodic axis, else 0
+  std::array<Index, D> cells{}, stride{};
+  std::vector<Index> start;  // the queries of cell c are the sorted queries [start[c], start[c + 1])
+  std::vector<Index> order;  // the query of each sorted position
+  std::array<std::vector<double>, D> x;
+};
+
+// The grid's shape for the queries `at` (inside the box on periodic axes): cells of about
+// `factor` times the queries' mean spacing over their bounding box (the box on periodic axes), at
+// most kMaxQueryCells in all.
+inline constexpr Index kMaxQueryCells = Index(1) << 24;
+
+template <int D>
+void shape_query_grid(PointsRef<double, D> at, const PeriodicBox<D>& box, double factor, QueryGrid<D>& g) {
+  const Index m = at.rows();
+  std::array<double, D> extent{};
+  double volume = 1;
+  int spread = 0;  // axes with a positive extent
+  for (int a = 0; a < D; ++a) {
+    if (box.periodic(a)) {
+      g.lo[a] = 0;
+      extent[a] = g.length[a] = box.length[a];
+    } else {
+      const double low = at.col(a).minCoeff(), high = at.col(a).maxCoeff();
+      g.lo[a] = low;
+      extent[a] = high - low;
+      g.length[a] = 0;
+    }
+    if (extent[a] > 0) {
+      volume *= extent[a];
+      ++spread;
+    }
+  }
+  const double spacing = spread > 0 ? std::pow(volume / double(m), 1.0 / spread) : 1.0;
+  double edge = factor * spacing;
+  for (int pass = 0; pass < 64; ++pass, edge *= 1.25) {
+    Index total = 1;
+    for (int a = 0; a < D; ++a) {
+      const double count = extent[a] > 0 ? std::floor(extent[a] / edge) : 1.0;
+      g.cells[a] = Index(std::max(1.0, std::min(count, double(kMaxQueryCells))));
+      total = total > kMaxQueryCells / g.cells[a] ? kMaxQueryCells + 1 : total * g.cells[a];
+    }
+    if (total <= kMaxQueryCells) break;
+  }
+  Index stride = 1;
+  for (int a = D - 1; a >= 0; --a) {
+    g.edge[a] = extent[a] > 0 ? extent[a] / double(g.cells[a]) : 1.0;
+    g.stride[a] = stride;
+    stride *= g.cells[a];
+  }
+}
+
+// The cell of coordinate v on axis a (clamped: the bounding box's top face is in the last cell).
+template <int D>
+Index query_cell(const QueryGrid<D>& g, int a, double v) {
+  const double c = std::floor((v - g.lo[a]) / g.edge[a]);
+  return c <= 0 ? 0 : (c >= double(g.cells[a] - 1) ? g.cells[a] - 1 : Index(c));
+}
+
+// Sorts the queries into the cells of g (a counting sort; in each cell in their given order).
+template <int D>
+void sort_queries(PointsRef<double, D> at, QueryGrid<D>& g) {
+  const Index m = at.rows();
+  Index total = 1;
+  for (int a = 0; a < D; ++a) total *= g.cells[a];
+  std::vector<Index> key(static_cast<std::size_t>(m));
+  g.start.assign(static_cast<std::size_t>(total + 1), 0);
+  for (Index i = 0; i < m; ++i) {
+    Index k = 0;
+    for (int a = 0; a < D; ++a) k += query_cell(g, a, at(i, a)) * g.stride[a];
+    key[i] = k;
+    ++g.start[k + 1];
+  }
+  for (Index c = 0; c < total; ++c) g.start[c + 1] += g.start[c];
+  std::vector<Index> fill(g.start.begin(), g.start.end() - 1);
+  g.order.resize(static_cast<std::size_t>(m));
+  for (auto& column : g.x) column.resize(static_cast<std::size_t>(m));
+  for (Index i = 0; i < m; ++i) {
+    const Index t = fill[key[i]]++;
+    g.order[t] = i;
+    for (int a = 0; a < D; ++a) g.x[a][t] = at(i, a);
+  }
+}
+
+// The per-query sums, in sorted order: count, s0 = sum V_j W and a0 = sum V_j A_j W (F per query).
+struct PointSums {
+  std::vector<double> count, s0, a0;
+};
+
+// One particle image for the cell walk: its position, its support and its weights.
+template <int D>
+struct ScatterSource {
+  Vector<double, D> position;
+  double reach2, inverse_h, norm, weight;
+  const double* weighted;  // F values
+};
+
+// The pairs of the particle image p with the sorted queries [b, e): those inside its support add
+// to the queries' sums.
+template <int D, class Kernel>
+void add_pairs(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<D>& p, Index nf, Index b, Index e,
+               PointSums& sums) {
+  constexpr double R = double(Kernel::radius());
+  const double inverse_h = p.inverse_h, reach2 = p.reach2, norm = p.norm, V = p.weight, A = p.weighted[0];
+  double* const count = sums.count.data();
+  double* const s0 = sums.s0.data();
+  double* const a0 = sums.a0.data();
+  const double* x[D];
+  for (int a = 0; a < D; ++a) x[a] = g.x[a].data();
+  if (nf == 1) {
+    SPHCORE_OMP_SIMD
+    for (Index u = b; u < e; ++u) {
+      double r2 = 0;
+      for (int a = 0; a < D; ++a) {
+        const double dx = x[a][u] - p.position[a];
+        r2 += dx * dx;
+      }
+      const double q = std::sqrt(r2) * inverse_h;
+      const bool inside = r2 <= reach2;
+      const double w = inside ? norm * pair_kernel<D>(kernel, q) : 0.0;
+      count[u] += inside && q <= R ? 1.0 : 0.0;
+      s0[u] += V * w;
+      a0[u] += A * w;
+    }
+  } else {
+    for (Index u = b; u < e; ++u) {
+      double r2 = 0;
+      for (int a = 0; a < D; ++a) {
+        const double dx = x[a][u] - p.position[a];
+        r2 += dx * dx;
+      }
+      if (!(r2 <= reach2)) continue;
+      const double q = std::sqrt(r2) * inverse_h;
+      const double w = norm * pair_kernel<D>(kernel, q);
+      count[u] += q <= R ? 1.0 : 0.0;
+      s0[u] += V * w;
+      for (Index f = 0; f < nf; ++f) a0[u * nf + f] += p.weighted[f] * w;
+    }
+  }
+}
+
+// Visits the cells of axes Axis.. within reach of the particle image p, given the squared distance
+// `used` to the cells of the earlier axes and the linear index `base` of those cells. On the last
+// axis the cells in reach are consecutive, so are their queries: one range per periodic image.
+template <int Axis, int D, class Kernel>
+void visit_query_cells(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<D>& p, Index nf, double used,
+                       Index base, PointSums& sums) {
+  if constexpr (Axis == D) {  // 1 D: the cell of axis 0
+    add_pairs(kernel, g, p, nf, g.start[base], g.start[base + 1], sums);
+  } else {
+    const double remaining = p.reach2 - used;
+    if (remaining < 0) return;
+    const double reach = std::sqrt(remaining);
+    const double edge = g.edge[Axis], lo = g.lo[Axis], x = p.position[Axis];
+    const Index n = g.cells[Axis];
+    Index first = floor_index((x - reach - lo) / edge), last = floor_index((x + reach - lo) / edge);
+    if (!(g.length[Axis] > 0)) {  // an open axis: the grid's cells only
+      first = std::max<Index>(first, 0);
+      last = std::min<Index>(last, n - 1);
+    }
+    for (Index c = first; c <= last;) {
+      // On a periodic axis, unwrapped cell c is cell w of the image `period` boxes away.
+      const Index period = c >= 0 ? c / n : -((-c + n - 1) / n);
+      const Index w = c - period * n;
+      ScatterSource<D> image = p;
+      image.position[Axis] -= double(period) * g.length[Axis];
+      if constexpr (Axis == D - 1) {
+        const Index w1 = std::min(n - 1, w + (last - c));
+        add_pairs(kernel, g, image, nf, g.start[base + w], g.start[base + w1 + 1], sums);
+        c += w1 - w + 1;
+      } else {
+        const double cell_lo = lo + double(c) * edge;
+        const double d = std::max({0.0, cell_lo - x, x - (cell_lo + edge)});
+        if (used + d * d <= p.reach2)
+          visit_query_cells<Axis + 1>(kernel, g, image, nf, used + d * d, base + w * g.stride[Axis], sums);
+        ++c;
+      }
+    }
+  }
+}
+
+// Values (with the count and the kernel sum) at the Job's points with each particle's own h: the
+// Job's per-particle arrays (weight, weighted, inverse_h, norm, reach2, in the search's order) are
+// scattered into the queries' grid, then each query's outputs are written by finish().
+template <int D, class Kernel>
+void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
+  (void)threads;  // unused without OpenMP
+  const LevelledGrid<D>& search = job.search;
+  const Index n = Index(search.size()), m = job.at.rows(), nf = job.nf;
+  QueryGrid<D> g;
+  // Cells of about the queries' mean spacing, or twice it when the queries are spread out (at most
+  // a few per occupied cell, as on a grid): fewer cells to walk, a few more queries to test.
+  shape_query_grid(job.at, search.box(), 1.0, g);
+  sort_queries(job.at, g);
+  Index occupied = 0;
+  for (std::size_t c = 0; c + 1 < g.start.size(); ++c) occupied += g.start[c + 1] > g.start[c] ? 1 : 0;
+  if (double(m) < 4.0 * double(std::max<Index>(occupied, 1))) {
+    shape_query_grid(job.at, search.box(), 2.0, g);
+    sort_queries(job.at, g);
+  }
+
+  // Entries: each particle image along axis 0 with the cells of axis 0 it reaches, listed under
+  // each task (a run of cells along axis 0) it reaches, in slot order.
+  const Index run = D == 1 ? 64 : 1;
+  const Index n0 = g.cells[0], tasks = (n0 + run - 1) / run;
+  std::vector<Index> entry_particle, entry_first, entry_last, task_start(static_cast<std::size_t>(tasks + 1), 0);
+  std::vector<double> entry_shift;
+  const double edge0 = g.edge[0], lo0 = g.lo[0], period0 = g.length[0];
+  for (Index s = 0; s < n; ++s) {
+    const double x = search.coordinate(0)[s], reach = std::sqrt(job.reach2[s]);
+    Index first = floor_index((x - reach - lo0) / edge0), last = floor_index((x + reach - lo0) / edge0);
+    if (!(period0 > 0)) {
+      first = std::max<Index>(first, 0);
+      last = std::min<Index>(last, n0 - 1);
+    }
+    for (Index c = first; c <= last;) {  // one entry per period of the unwrapped range
+      const Index period = c >= 0 ? c / n0 : -((-c + n0 - 1) / n0);
+      const Index w0 = c - period * n0, w1 = std::min(n0 - 1, w0 + (last - c));
+      entry_particle.push_back(s);
+      entry_shift.push_back(-double(period) * period0);
+      entry_first.push_back(w0);
+      entry_last.push_back(w1);
+      for (Index t = w0 / run; t <= w1 / run; ++t) ++task_start[t + 1];
+      c += w1 - w0 + 1;
+    }
+  }
+  for (Index t = 0; t < tasks; ++t) task_start[t + 1] += task_start[t];
+  std::vector<Index> entries(static_cast<std::size_t>(task_start[tasks]));
+  {
+    std::vector<Index> fill(task_start.begin(), task_start.end() - 1);
+    for (std::size_t e = 0; e < entry_particle.size(); ++e)
+      for (Index t = entry_first[e] / run; t <= entry_last[e] / run; ++t) entries[fill[t]++] = Index(e);
+  }
+
+  PointSums sums;
+  sums.count.assign(static_cast<std::size_t>(m), 0.0);
+  sums.s0.assign(static_cast<std::size_t>(m), 0.0);
+  sums.a0.assign(static_cast<std::size_t>(m * nf), 0.0);
+  std::exception_ptr error;
+  SPHCORE_OMP_PARALLEL_FOR(schedule(dynamic, 1) num_threads(threads))
+  for (Index task = 0; task < tasks; ++task) {
+    if (job.interrupt->stopped()) continue;
+    try {
+      const Index c0 = task * run, c1 = std::min(n0, c0 + run) - 1;
+      for (Index k = task_start[task]; k < task_start[task + 1] && !job.interrupt->stopped(); ++k) {
+        const Index entry = entries[k];
+        const Index s = entry_particle[entry];
+        ScatterSource<D> p{Vector<double, D>(), job.reach2[s], job.inverse_h[s],
+                           job.norm[s],         job.weight[s], job.weighted + s * nf};
+        for (int a = 0; a < D; ++a) p.position[a] = search.coordinate(a)[s];
+        p.position[0] += entry_shift[entry];
+        for (Index c = std::max(c0, entry_first[entry]); c <= std::min(c1, entry_last[entry]); ++c) {
+          const double cell_lo = lo0 + double(c) * edge0;
+          const double d = std::max({0.0, cell_lo - p.position[0], p.position[0] - (cell_lo + edge0)});
+          if (d * d > p.reach2) continue;
+          visit_query_cells<1>(kernel, g, p, nf, d * d, c * g.stride[0], sums);
+        }
+        job.interrupt->poll();  // a task can hold many particles: each one is a unit of work
+      }
+    } catch (...) {
+      SPHCORE_OMP(critical(sphcore_scatter_points_error))
+      if (!error) error = std::current_exception();
+    }
+  }
+  if (error) std::rethrow_exception(error);
+  if (job.interrupt->stopped()) return;
+
+  std::vector<double> buffer(static_cast<std::size_t>(Accumulator<D>::buffer_size(nf)));
+  Accumulator<D> acc(buffer.data(), nf);
+  for (Index u = 0; u < m; ++u) {
+    acc.reset(nf, Moments::values);
+    acc.count = static_cast<std::int64_t>(sums.count[u]);
+    acc.s0 = sums.s0[u];
+    for (Index f = 0; f < nf; ++f) acc.a0[f] = sums.a0[u * nf + f];
+    finish<Moments::values>(job, g.order[u], acc);
+  }
+}
+
+}  // namespace detail
+}  // namespace sphcore
