@@ -171,11 +171,16 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
     stencil = line_stencil(search, double(Kernel::radius()) * h_query(0));
   const bool lines = stencil.usable;
 
+  // Values with each particle's own h are scattered into a grid of the queries (scatter_points.hpp),
+  // which sorts them itself.
+  const bool scatter =
+      mode == SmoothingMode::particle && moments == Moments::values && !particle_h.is_constant() && n > 0;
+
   // Queries in spatial order, by a counting sort on their cell. For the line path, also their
   // coordinates and cells (-1 outside the grid) in that order, read there in sequence.
   std::vector<Index> query_order(static_cast<std::size_t>(m)), line_start, sorted_x;
   std::vector<double> sorted_at;
-  {
+  if (!scatter) {
     const Index keys = std::max<Index>(search.key_count(), 1);
     std::vector<Index> start(static_cast<std::size_t>(keys + 1), 0), key(static_cast<std::size_t>(m)), x_cell;
     if (lines) {
@@ -224,8 +229,7 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
   Interrupt interrupt(should_stop);
   job.interrupt = &interrupt;
   job.simd = std::min(simd_selected(), request.simd);
-  if (mode == SmoothingMode::particle && moments == Moments::values && !particle_h.is_constant() && n > 0) {
-    // Values with each particle's own h: scattered into the queries' grid (scatter_points.hpp).
+  if (scatter) {
     scatter_values(kernel, job, usable_threads(request.threads));
   } else {
     dispatch(kernel, moments, mode, job, query_order.data(), 0, m, usable_threads(request.threads));
