@@ -114,7 +114,7 @@ std::pair<Index, Index> axis_cells(const LevelledGrid<D>& search, int a, Index f
   shift.resize(static_cast<std::size_t>(count));
   for (Index k = 0; k < count; ++k) {
     const Index c = first + k;
-    const Index period = box.periodic(a) ? (c >= 0 ? c / n : -((-c + n - 1) / n)) : 0;
+    const Index period = box.periodic(a) ? floor_div(c, n) : 0;
     wrapped[k] = c - period * n;
     shift[k] = double(period) * box.length[a];
   }
@@ -186,7 +186,7 @@ void build_line(const Job<D>& job, const PerAxis<Index, D>& cell, Index cx_lo, I
         Index c = cell[a] + o[a];
         const Index n = search.level(0).cells(a);
         if (box.periodic(a)) {
-          const Index period = c >= 0 ? c / n : -((-c + n - 1) / n);
+          const Index period = floor_div(c, n);
           c -= period * n;
           shift[a] = double(period) * box.length[a];
         } else if (c < 0 || c >= n) {

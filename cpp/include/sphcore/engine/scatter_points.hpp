@@ -88,13 +88,13 @@ Index query_cell(const QueryGrid<D>& g, int a, double v) {
   return c <= 0 ? 0 : (c >= double(g.cells[a] - 1) ? g.cells[a] - 1 : Index(c));
 }
 
-// Sorts the queries into the cells of g (a counting sort; in each cell in their given order).
+// The cell key of each query, and each cell's count in g.start[c + 1] (g.start[0] = 0).
 template <int D>
-void sort_queries(PointsRef<double, D> at, QueryGrid<D>& g) {
+void count_queries(PointsRef<double, D> at, QueryGrid<D>& g, std::vector<Index>& key) {
   const Index m = at.rows();
   Index total = 1;
   for (int a = 0; a < D; ++a) total *= g.cells[a];
-  std::vector<Index> key(static_cast<std::size_t>(m));
+  key.resize(static_cast<std::size_t>(m));
   g.start.assign(static_cast<std::size_t>(total + 1), 0);
   for (Index i = 0; i < m; ++i) {
     Index k = 0;
@@ -102,7 +102,14 @@ void sort_queries(PointsRef<double, D> at, QueryGrid<D>& g) {
     key[i] = k;
     ++g.start[k + 1];
   }
-  for (Index c = 0; c < total; ++c) g.start[c + 1] += g.start[c];
+}
+
+// After count_queries: the queries in cell order (a counting sort; in each cell in their given
+// order), g.start made the cells' first positions.
+template <int D>
+void place_queries(PointsRef<double, D> at, const std::vector<Index>& key, QueryGrid<D>& g) {
+  const Index m = at.rows();
+  for (std::size_t c = 0; c + 1 < g.start.size(); ++c) g.start[c + 1] += g.start[c];
   std::vector<Index> fill(g.start.begin(), g.start.end() - 1);
   g.order.resize(static_cast<std::size_t>(m));
   for (auto& column : g.x) column.resize(static_cast<std::size_t>(m));
@@ -191,7 +198,7 @@ void visit_query_cells(const Kernel& kernel, const QueryGrid<D>& g, const Scatte
     }
     for (Index c = first; c <= last;) {
       // On a periodic axis, unwrapped cell c is cell w of the image `period` boxes away.
-      const Index period = c >= 0 ? c / n : -((-c + n - 1) / n);
+      const Index period = floor_div(c, n);
       const Index w = c - period * n;
       ScatterSource<D> image = p;
       image.position[Axis] -= double(period) * g.length[Axis];
@@ -221,14 +228,16 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
   QueryGrid<D> g;
   // Cells of about the queries' mean spacing, or twice it when the queries are spread out (at most
   // a few per occupied cell, as on a grid): fewer cells to walk, a few more queries to test.
+  std::vector<Index> key;
   shape_query_grid(job.at, search.box(), 1.0, g);
-  sort_queries(job.at, g);
+  count_queries(job.at, g, key);
   Index occupied = 0;
-  for (std::size_t c = 0; c + 1 < g.start.size(); ++c) occupied += g.start[c + 1] > g.start[c] ? 1 : 0;
+  for (std::size_t c = 1; c < g.start.size(); ++c) occupied += g.start[c] > 0 ? 1 : 0;
   if (double(m) < 4.0 * double(std::max<Index>(occupied, 1))) {
     shape_query_grid(job.at, search.box(), 2.0, g);
-    sort_queries(job.at, g);
+    count_queries(job.at, g, key);
   }
+  place_queries(job.at, key, g);
 
   // Entries: each particle image along axis 0 with the cells of axis 0 it reaches, listed under
   // each task (a run of cells along axis 0) it reaches, in slot order.
@@ -245,7 +254,7 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
       last = std::min<Index>(last, n0 - 1);
     }
     for (Index c = first; c <= last;) {  // one entry per period of the unwrapped range
-      const Index period = c >= 0 ? c / n0 : -((-c + n0 - 1) / n0);
+      const Index period = floor_div(c, n0);
       const Index w0 = c - period * n0, w1 = std::min(n0 - 1, w0 + (last - c));
       entry_particle.push_back(s);
       entry_shift.push_back(-double(period) * period0);

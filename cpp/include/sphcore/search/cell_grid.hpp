@@ -45,6 +45,9 @@ namespace sphcore {
 
 using Index = std::int64_t;
 
+/// floor(c / n) for n > 0: the period of an unwrapped cell c on an axis of n cells.
+inline Index floor_div(Index c, Index n) { return c >= 0 ? c / n : -((-c + n - 1) / n); }
+
 /// Periodicity per axis: length[a] > 0 makes axis a periodic with period length[a] (coordinates
 /// in [0, length[a])); length[a] == 0 leaves it open.
 template <int D>
@@ -299,8 +302,7 @@ class CellGrid {
     return r < 0 ? r + n : r;
   }
   Index period_of(int axis, Index c) const {  // floor(c / n)
-    const Index n = cells_[axis];
-    return c >= 0 ? c / n : -((-c + n - 1) / n);
+    return floor_div(c, cells_[axis]);
   }
 
   // Squared distance from the interval [lo, hi] to the slab of (unwrapped) cell c along an axis.
