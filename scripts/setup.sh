@@ -117,7 +117,7 @@ print('\n'.join(requires()))" >"$sphcore_state/build-tools.txt"
   if [ -f "$sphcore_cmake_dir/CMakeCache.txt" ]; then
     echo "sphcore: rebuilding the extension from the last build (only what changed compiles)"
   else
-    echo "sphcore: building the extension (C++17, optimised; one to a few minutes on two cores)"
+    echo "sphcore: building the extension (C++17, optimised; five to ten minutes on two cores)"
   fi
   sphcore_log="$sphcore_state/build.log"
   sphcore_start=$SECONDS
