@@ -78,7 +78,10 @@ if(SPHCORE_BUILD_PYTHON)
   pybind11_add_module(_core MODULE
     python/bindings/module.cpp
     python/bindings/register_kernels.cpp
-    python/bindings/register_interpolate.cpp)
+    python/bindings/register_interpolate.cpp
+    python/bindings/engine_1d.cpp
+    python/bindings/engine_2d.cpp
+    python/bindings/engine_3d.cpp)
   target_link_libraries(_core PRIVATE sphcore::sphcore)
   if(OpenMP_CXX_FOUND)
     target_link_libraries(_core PRIVATE OpenMP::OpenMP_CXX)

@@ -216,6 +216,68 @@ def test_to_grid_method_choice():
         sphcore.to_grid(x, np.ones(100), 0.1, [(0, 1), (0, 1)], (4, 4), volumes=0.01, method="splat")
 
 
+def clustered(dim, n, seed):
+    """A Gaussian clump (h ~ density^(-1/D), a spread of about 10) in a uniform background."""
+    rng = np.random.default_rng(seed)
+    core = n * 3 // 4
+    x = np.concatenate([0.5 + 0.06 * rng.standard_normal((core, dim)), rng.uniform(0, 1, (n - core, dim))])
+    x = np.mod(x, 1.0)
+    r2 = np.sum((x - 0.5) ** 2, axis=1)
+    h = 2.0 * n ** (-1 / dim) * np.clip(np.exp(r2 / (2 * dim * 0.06**2)), 0.1, 1.0)
+    return x, h
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("kernel", ["m4", "lorentzian", "wendland_c4", "gaussian"])
+@pytest.mark.parametrize("normalize", [False, True])
+def test_to_grid_float32_is_within_1e_5_of_float64(dim, kernel, normalize):
+    n = {1: 200, 2: 1500, 3: 4000}[dim]
+    x, h = clustered(dim, n, seed=40 + dim)
+    # Positive fields, away from zero: the sums are well conditioned (see to_grid's Notes).
+    f = np.stack([1.0 + x[:, 0] ** 2, 3.0 - x[:, -1]], axis=1)
+    bounds = [(0.0, 1.0)] * dim
+    shape = (96, 40, 24)[:dim]
+    options = dict(kernel=kernel, volumes=1.0 / n, normalize=normalize, box=1.0)
+    wide = sphcore.to_grid(x, f, h, bounds, shape, **options)
+    single = sphcore.to_grid(x, f, h, bounds, shape, dtype=np.float32, **options)
+    assert single.dtype == np.float32 and single.shape == wide.shape
+    np.testing.assert_array_equal(np.isnan(single), np.isnan(wide))
+    big = np.abs(wide) > 1e-3 * np.nanmax(np.abs(wide))
+    assert big.sum() > wide.size // 10
+    np.testing.assert_allclose(single[big], wide[big], rtol=1e-5, atol=0)
+    # Threads do not change a float32 grid either.
+    again = sphcore.to_grid(x, f, h, bounds, shape, dtype="float32", workers=2, **options)
+    np.testing.assert_array_equal(again, single)
+
+
+def test_to_grid_float32_far_from_the_origin_and_with_one_h():
+    # Distances are taken in float64, so a grid far from the origin keeps single precision
+    # relative to h; one h for all particles scatters too (gathering is float64 only).
+    x, h = clustered(2, 1500, seed=7)
+    f = 1.0 + x[:, 0]
+    for offset, hh in ((1.0e4, h), (0.0, 0.03)):
+        bounds = [(offset - 0.1, offset + 1.1), (offset, offset + 1.0)]
+        wide = sphcore.to_grid(x + offset, f, hh, bounds, (60, 50), volumes=1 / 1500)
+        single = sphcore.to_grid(x + offset, f, hh, bounds, (60, 50), volumes=1 / 1500, dtype=np.float32)
+        big = wide > 1e-3 * wide.max()
+        assert big.sum() > 500
+        np.testing.assert_allclose(single[big], wide[big], rtol=1e-5, atol=0)
+
+
+def test_to_grid_float32_bad_requests():
+    x = np.random.default_rng(3).uniform(0.0, 1.0, (100, 2))
+    args = (x, np.ones(100), 0.1, [(0, 1), (0, 1)], (4, 4))
+    with pytest.raises(ValueError, match="`dtype` must be float64 or float32, got float16"):
+        sphcore.to_grid(*args, volumes=0.01, dtype=np.float16)
+    with pytest.raises(TypeError, match="`dtype` must be float64 or float32, got str 'banana'"):
+        sphcore.to_grid(*args, volumes=0.01, dtype="banana")
+    for options in (dict(method="gather"), dict(correction="linear"), dict(h_mode="gather")):
+        with pytest.raises(ValueError, match="dtype=float32 is computed by scattering"):
+            sphcore.to_grid(*args, volumes=0.01, dtype=np.float32, **options)
+    with pytest.raises(ValueError, match="exceed float32's range"):
+        sphcore.to_grid(x, np.full(100, 1e300), 0.1, [(0, 1), (0, 1)], (4, 4), volumes=0.01, dtype=np.float32)
+
+
 def test_interpolator_reuse_matches_functions():
     rng = np.random.default_rng(6)
     x = rng.uniform(0.0, 1.0, (500, 2))

@@ -1,8 +1,10 @@
 // NeighbourSum in 3D against a brute-force sum over every pair (interpolate_checks.hpp): several
 // kernels, open and periodic boxes, one h and h per particle, h over two decades, every smoothing
 // mode, values, gradients and kernel sums, identical for 1 and 2 threads. Also the linear correction,
-// scatter_to_grid on clustered particles, and should_stop. Run by ctest with the loops chosen at run
-// time and with each lower instruction set forced.
+// scatter_to_grid on clustered particles (float64 and float32), and should_stop. Run by ctest with the loops chosen at
+// run time and with each lower instruction set forced.
+#include <cstring>
+
 #include "interpolate_checks.hpp"
 
 using namespace sphcore_test;
@@ -72,6 +74,48 @@ TEST_SUITE("interpolate") {
                               [] { return false; }));
       const double scale = largest(v);
       for (std::size_t t = 0; t < v.size(); ++t) CHECK(std::abs(one[t] - v[t]) <= 1e-12 * scale);
+    }
+  }
+
+  TEST_CASE("scatter_to_grid in float32 is within 1e-5 of float64 and does not depend on the threads") {
+    std::mt19937_64 rng(23);
+    for (bool periodic : {false, true}) {
+      CAPTURE(periodic);
+      const Problem<3> p = clustered_problem<3>(800, 1, periodic, rng);
+      const sphcore::Index n = p.x.rows();
+      // Positive fields, so that every sum is well conditioned and 1e-5 relative is a fair bound.
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> A(n, 2);
+      for (sphcore::Index j = 0; j < n; ++j) {
+        A(j, 0) = 1 + p.x(j, 0) * p.x(j, 0);
+        A(j, 1) = 3 - p.x(j, 1);
+      }
+      const sphcore::NeighbourSum<3> engine(p.x, p.h, 2.0, p.box);
+      const std::array<double, 3> lo{-0.1, 0.05, 0.0}, spacing{0.06, 0.05, 0.045};
+      const std::array<sphcore::Index, 3> shape{19, 17, 23};
+      const int m = 19 * 17 * 23;
+      for (bool normalize : {false, true}) {
+        CAPTURE(normalize);
+        std::vector<double> wide(m * 2);
+        std::vector<float> one(m * 2), two(m * 2);
+        REQUIRE(engine.scatter_to_grid(sphcore::Lorentzian<double>(0.1), A, p.V, lo, spacing, shape, normalize, 1,
+                                       wide.data(), [] { return false; }));
+        const sphcore::Lorentzian<float> k(0.1);
+        REQUIRE(engine.scatter_to_grid(k, A, p.V, lo, spacing, shape, normalize, 1, one.data(), [] { return false; }));
+        REQUIRE(engine.scatter_to_grid(k, A, p.V, lo, spacing, shape, normalize, 2, two.data(), [] { return false; }));
+        CHECK(std::memcmp(one.data(), two.data(), one.size() * sizeof(float)) == 0);  // NaN where nothing reaches
+        const double scale = largest(wide);
+        int compared = 0;
+        for (int t = 0; t < 2 * m; ++t) {
+          if (std::isnan(wide[t])) {
+            CHECK(std::isnan(one[t]));
+            continue;
+          }
+          if (!(std::abs(wide[t]) > 1e-3 * scale)) continue;
+          ++compared;
+          CHECK(std::abs(double(one[t]) - wide[t]) <= 1e-5 * std::abs(wide[t]));
+        }
+        CHECK(compared > 600);  // the cloud covers a part of the grid
+      }
     }
   }
 

@@ -10,9 +10,8 @@
 #include <string>
 #include <variant>
 
+#include "engine.hpp"
 #include "numpy_utils.hpp"
-#include "sphcore/interpolate.hpp"
-#include "sphcore/kernel_registry.hpp"
 
 namespace py = pybind11;
 using sphcore::Index;
@@ -23,8 +22,8 @@ namespace {
 
 template <int D>
 using PointsMap = Eigen::Map<const sphcore::PointsMatrix<double, D>>;
-using FieldsMap = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
-using ColumnMap = Eigen::Map<const Eigen::VectorXd>;
+using FieldsMap = sphcore_python::ConstFieldsMap;
+using ColumnMap = sphcore_python::ConstColumnMap;
 
 void require_rows(const char* what, const py::array& a, py::ssize_t ndim, py::ssize_t rows) {
   if (a.ndim() != ndim || (rows >= 0 && a.shape(0) != rows))
@@ -105,20 +104,19 @@ class PyNeighbourSum {
     const ColumnMap volume_map(volumes.data(), n_);
     const ColumnMap hq_map(h_query.data(), h_query.shape(0));
     const double* points = at.data();
-    run_interruptibly([&](const auto& engine, const auto& kernel, auto should_stop) {
-      using Engine = std::decay_t<decltype(engine)>;
-      constexpr int D = Engine::Point::RowsAtCompileTime;
-      const PointsMap<D> at_map(points, m, D);
-      return engine.evaluate(kernel, field_map, volume_map, at_map, hq_map, request, out, should_stop);
+    on_engine([&](const auto& engine) {
+      constexpr int D = std::decay_t<decltype(engine)>::Point::RowsAtCompileTime;
+      return sphcore_python::evaluate_engine<D>(engine, kernel_, field_map, volume_map, points, m, hq_map, request,
+                                                out);
     });
     auto maybe = [](auto& a) -> py::object { return a ? py::object(*a) : py::object(py::none()); };
     return py::make_tuple(maybe(values), maybe(gradients), maybe(neighbours), maybe(kernel_sum), maybe(condition));
   }
 
-  DoubleArray scatter_to_grid(const DoubleArray& fields, const DoubleArray& volumes, const DoubleArray& lo,
-                              const DoubleArray& spacing,
-                              const py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>& shape,
-                              bool normalize, int threads) const {
+  py::array scatter_to_grid(const DoubleArray& fields, const DoubleArray& volumes, const DoubleArray& lo,
+                            const DoubleArray& spacing,
+                            const py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>& shape,
+                            bool normalize, int threads, bool single) const {
     require_rows("fields", fields, 2, n_);
     require_rows("volumes", volumes, 1, n_);
     if (lo.size() != dim_ || spacing.size() != dim_ || shape.size() != dim_)
@@ -129,16 +127,19 @@ class PyNeighbourSum {
       m *= shape.data()[a];
     }
     const py::ssize_t nf = fields.shape(1);
-    DoubleArray values(std::vector<py::ssize_t>{m, nf});
-    double* out = values.mutable_data();
+    py::array values = single ? py::array(py::array_t<float>(std::vector<py::ssize_t>{m, nf}))
+                              : py::array(DoubleArray(std::vector<py::ssize_t>{m, nf}));
+    void* out = values.mutable_data();
+    // The kernel at the grid's scalar type (float32: built from the name and parameters).
+    const std::optional<sphcore::KernelVariant<float>> single_kernel =
+        single ? std::optional<sphcore::KernelVariant<float>>(sphcore::kernel_as<float>(kernel_)) : std::nullopt;
     const FieldsMap field_map(fields.data(), n_, nf);
     const ColumnMap volume_map(volumes.data(), n_);
     const double* l = lo.data();
     const double* sp = spacing.data();
     const std::int64_t* sh = shape.data();
-    run_interruptibly([&](const auto& engine, const auto& kernel, auto should_stop) {
-      using Engine = std::decay_t<decltype(engine)>;
-      constexpr int D = Engine::Point::RowsAtCompileTime;
+    on_engine([&](const auto& engine) {
+      constexpr int D = std::decay_t<decltype(engine)>::Point::RowsAtCompileTime;
       std::array<double, D> lo_a{}, spacing_a{};
       std::array<Index, D> shape_a{};
       for (int a = 0; a < D; ++a) {
@@ -146,41 +147,36 @@ class PyNeighbourSum {
         spacing_a[a] = sp[a];
         shape_a[a] = sh[a];
       }
-      return engine.scatter_to_grid(kernel, field_map, volume_map, lo_a, spacing_a, shape_a, normalize, threads, out,
-                                    should_stop);
+      if (single_kernel)
+        return sphcore_python::scatter_engine<D, float>(engine, *single_kernel, field_map, volume_map, lo_a, spacing_a,
+                                                        shape_a, normalize, threads, static_cast<float*>(out));
+      return sphcore_python::scatter_engine<D, double>(engine, kernel_, field_map, volume_map, lo_a, spacing_a, shape_a,
+                                                       normalize, threads, static_cast<double*>(out));
     });
     return values;
   }
 
  private:
-  // Runs body(engine, kernel, should_stop) on the concrete engine and kernel types with the GIL
-  // released. Safe: the engine reads and writes only buffers owned by arrays held by the caller's
-  // frame; should_stop re-acquires the GIL before calling into the interpreter. A false return
-  // (stopped by a signal) becomes the KeyboardInterrupt that PyErr_CheckSignals set.
+  // Runs body(engine) on the concrete engine (body releases the GIL while it works). A false
+  // return (stopped by a signal) becomes the KeyboardInterrupt that PyErr_CheckSignals set.
   template <class Body>
-  void run_interruptibly(Body&& body) const {
-    bool completed = true;
-    {
-      py::gil_scoped_release release;
-      auto should_stop = []() {
-        py::gil_scoped_acquire acquire;
-        return PyErr_CheckSignals() != 0;
-      };
-      std::visit(
-          [&](const auto& engine) {
-            if constexpr (!std::is_same_v<std::decay_t<decltype(engine)>, std::monostate>) {
-              std::visit([&](const auto& kernel) { completed = body(engine, kernel, should_stop); }, kernel_);
-            }
-          },
-          engine_);
-    }
+  void on_engine(Body&& body) const {
+    const bool completed = std::visit(
+        [&](const auto& engine) {
+          if constexpr (std::is_same_v<std::decay_t<decltype(engine)>, std::monostate>) {
+            return true;
+          } else {
+            return body(engine);
+          }
+        },
+        engine_);
     if (!completed) throw py::error_already_set();
   }
 
   sphcore::AnyKernel kernel_;
   int dim_ = 0;
   py::ssize_t n_ = 0;
-  std::variant<std::monostate, sphcore::NeighbourSum<1>, sphcore::NeighbourSum<2>, sphcore::NeighbourSum<3>> engine_;
+  sphcore_python::AnyNeighbourSum engine_;
 };
 
 }  // namespace
@@ -209,7 +205,8 @@ void register_interpolate(py::module_& m) {
            py::arg("gradients"), py::arg("diagnostics"), py::arg("max_condition"), py::arg("threads"),
            "Returns (values | None, gradients | None, neighbours | None, kernel_sum | None, condition | None).")
       .def("scatter_to_grid", &PyNeighbourSum::scatter_to_grid, py::arg("fields"), py::arg("volumes"), py::arg("lo"),
-           py::arg("spacing"), py::arg("shape"), py::arg("normalize"), py::arg("threads"),
-           "Scatter-mode interpolation onto the cell centres lo + (i + 1/2) spacing; returns (prod(shape), F).");
+           py::arg("spacing"), py::arg("shape"), py::arg("normalize"), py::arg("threads"), py::arg("single") = false,
+           "Scatter-mode interpolation onto the cell centres lo + (i + 1/2) spacing; returns (prod(shape), F), "
+           "float32 with `single`.");
   m.def("max_threads", &sphcore::max_threads, "Threads OpenMP uses by default (1 without OpenMP).");
 }

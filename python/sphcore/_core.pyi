@@ -1,6 +1,6 @@
 """Type stubs for the compiled core (private: import sphcore instead)."""
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -122,4 +122,5 @@ class NeighbourSum:
         shape: NDArray[np.int64],
         normalize: bool,
         threads: int,
-    ) -> NDArray[np.float64]: ...
+        single: bool = False,
+    ) -> NDArray[Any]: ...

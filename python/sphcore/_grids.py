@@ -4,11 +4,12 @@ function :func:`to_grid`."""
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, DTypeLike
 
 from ._core import SmoothingMode
 from ._diagnostics import WithDiagnostics
@@ -18,6 +19,7 @@ from ._validation import (
     as_float_array,
     require_choice,
     require_correction,
+    require_dtype,
     require_fields,
     require_flag,
     require_grid_size,
@@ -117,6 +119,7 @@ class Gridding(BinnedParticles):
         densities: ArrayLike | None = None,
         normalize: bool = False,
         workers: int | None = None,
+        dtype: DTypeLike = np.float64,
         diagnostics: Literal[False] = False,
         **options: Any,
     ) -> FloatArray: ...
@@ -134,6 +137,7 @@ class Gridding(BinnedParticles):
         densities: ArrayLike | None = None,
         normalize: bool = False,
         workers: int | None = None,
+        dtype: DTypeLike = np.float64,
         diagnostics: Literal[True],
         **options: Any,
     ) -> WithDiagnostics: ...
@@ -151,6 +155,7 @@ class Gridding(BinnedParticles):
         densities: ArrayLike | None = None,
         normalize: bool = False,
         workers: int | None = None,
+        dtype: DTypeLike = np.float64,
         diagnostics: bool = False,
         **options: Any,
     ) -> FloatArray | WithDiagnostics: ...
@@ -167,6 +172,7 @@ class Gridding(BinnedParticles):
         densities: ArrayLike | None = None,
         normalize: bool = False,
         workers: int | None = None,
+        dtype: DTypeLike = np.float64,
         **options: Any,
     ) -> FloatArray | WithDiagnostics:
         """Values on the cell centres of a regular grid; see :func:`sphcore.to_grid`.
@@ -183,6 +189,8 @@ class Gridding(BinnedParticles):
             How the sums are formed; see :func:`sphcore.to_grid`.
         volumes, masses, densities, normalize, workers
             As in :meth:`interpolate`.
+        dtype : {np.float64, np.float32}, optional
+            The precision of the sums and of the result; see :func:`sphcore.to_grid`.
         **options
             Further options of :meth:`interpolate` (``correction``, ``h_query``,
             ``diagnostics``, ``max_condition``); they make the method gather.
@@ -210,6 +218,7 @@ class Gridding(BinnedParticles):
         if "correction" in options:  # checked here: the scatter path below does not read it
             require_correction(options["correction"], (None, "linear"))
         normalize = require_flag("normalize", normalize)
+        single = require_dtype("dtype", dtype) == np.float32
         scatter_ok = self._h_mode == SmoothingMode.scatter and not any(
             options.get(key) not in (None, False) for key in ("correction", "h_query", "diagnostics")
         )
@@ -217,12 +226,17 @@ class Gridding(BinnedParticles):
             raise ValueError(
                 "method='scatter' needs h_mode='scatter' and no `correction`, `h_query` or `diagnostics`"
             )
+        if single and (method == "gather" or not scatter_ok):
+            raise ValueError(
+                "dtype=float32 is computed by scattering: it needs h_mode='scatter', method 'auto' or "
+                f"'scatter' (got {method!r}) and no `correction`, `h_query` or `diagnostics`"
+            )
         # With one h for every particle the gather loop is the faster one (it shares each line of
         # cells' candidates among the grid points on it); with h per particle scattering wins.
         constant_h = self._h.shape[0] == 1
         fields = require_fields("values", values, self.n)
         nf = 1 if fields.ndim == 1 else int(fields.shape[1])
-        if method == "gather" or not scatter_ok or (method == "auto" and constant_h):
+        if method == "gather" or not scatter_ok or (method == "auto" and constant_h and not single):
             # The grid's points (several copies while they are made) and the result.
             require_grid_size(counts, 8 * (3 * self.dim + 2 * nf + 3))
             out = self.interpolate(
@@ -241,7 +255,7 @@ class Gridding(BinnedParticles):
         unknown = set(options) - {"correction", "h_query", "diagnostics", "max_condition"}
         if unknown:
             raise TypeError(f"to_grid() got unexpected keyword arguments {sorted(unknown)}")
-        require_grid_size(counts, 8 * (nf + 2))
+        require_grid_size(counts, (4 if single else 8) * (nf + 2))
         volume = self._volumes(volumes, masses, densities)
         scaled_fields, scaled_volumes, field_exponents, volume_exponent = self._normalised(
             _columns(fields), volume
@@ -261,8 +275,14 @@ class Gridding(BinnedParticles):
             np.array(counts, dtype=np.int64),
             normalize,
             self._workers_of(workers),
+            single,
         )
-        grid = self._physical(grid, field_exponents, None if normalize else volume_exponent)
+        with np.errstate(over="ignore") if single else contextlib.nullcontext():  # raised below
+            grid = self._physical(grid, field_exponents, None if normalize else volume_exponent)
+        if single and np.isinf(grid).any():
+            raise ValueError(
+                "the grid's values exceed float32's range (about 3.4e38); use dtype=np.float64 for them"
+            )
         return grid.reshape(counts) if fields.ndim == 1 else grid.reshape(counts + (nf,))
 
 
@@ -357,6 +377,13 @@ def to_grid(
         :func:`interpolate` at every point; ``"auto"`` (default) gathers when one smoothing
         length serves every particle (the faster loop then) and otherwise scatters whenever the
         options allow it.
+    dtype : {np.float64, np.float32}, optional
+        The precision of the sums and of the result, default float64. ``np.float32`` scatters
+        (with any ``h``, and only where scattering is allowed) and forms the kernel and the sums
+        in single precision, from distances taken in float64: values within about 1e-5 relative
+        of float64 where the field is well above the rounding of its largest terms, half the
+        grid's memory and about 1.2-1.5x faster (see the Notes). Inputs of any float type are
+        read as float64 either way.
     **options
         The other keyword options of :func:`interpolate`: ``volumes`` or ``masses`` and
         ``densities``, ``normalize``, ``correction``, ``h_query``, ``diagnostics``,
@@ -384,6 +411,12 @@ def to_grid(
     Each cell holds the sum of :func:`interpolate` at its centre; images of sarracen and SPLASH
     are indexed ``[y, x]`` (``[z, y, x]``), so transpose to compare. sarracen normalises by
     default: pass ``normalize=True`` for its numbers.
+
+    With ``dtype=np.float32`` each term is rounded to single precision and the sum at a cell
+    grows in it, so the error relative to the float64 grid is a few times 1e-7 times the
+    number of terms at the cell in the worst case (1e-6 to 1e-5 for the usual tens to hundreds
+    of neighbours), and larger relative to a cell whose value is a near cancellation of large
+    terms. A grid whose values exceed float32's range raises ValueError.
 
     Examples
     --------

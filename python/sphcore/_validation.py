@@ -238,6 +238,17 @@ def require_flag(name: str, value: Any) -> bool:
     return bool(value)
 
 
+def require_dtype(name: str, value: Any) -> np.dtype[Any]:
+    """float64 or float32 (anything np.dtype reads as one of them: np.float32, "float32", "f4")."""
+    try:
+        dtype: np.dtype[Any] = np.dtype(value)
+    except TypeError:
+        raise TypeError(f"`{name}` must be float64 or float32, got {_describe(value)}") from None
+    if dtype not in (np.dtype(np.float64), np.dtype(np.float32)):
+        raise ValueError(f"`{name}` must be float64 or float32, got {dtype.name} (from {value!r})")
+    return dtype
+
+
 def require_workers(value: Any, available: int) -> int:
     """scipy's convention: a positive thread count, or -1 for every core; a count above the
     cores available uses them all (more threads than cores would only wait for each other)."""

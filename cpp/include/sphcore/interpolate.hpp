@@ -129,10 +129,13 @@ class NeighbourSum {
   /// last axis fastest); with `normalize` the Shepard value (NaN where nothing contributes).
   /// Threads share out runs of points along axis 0, each slab written by one thread after a fixed-order
   /// sum, so results are bit-identical for any thread count. Returns false if stopped.
-  template <class Kernel, class StopFn>
+  /// Real, the grid's and the kernel's scalar type, is double or float: with float (a Kernel<float>
+  /// and a float grid) the kernel and the sums are formed in single precision, from distances
+  /// taken in double, and the grid takes half the memory.
+  template <class Kernel, class Real, class StopFn>
   bool scatter_to_grid(const Kernel& kernel, FieldsRef<double> fields, ColumnRef<double> volumes,
                        const std::array<double, D>& lo, const std::array<double, D>& spacing,
-                       const std::array<Index, D>& shape, bool normalize, int threads, double* values,
+                       const std::array<Index, D>& shape, bool normalize, int threads, Real* values,
                        StopFn&& should_stop) const {
     return detail::scatter_to_grid(search_, particle_h_(), kernel, fields, volumes, lo, spacing, shape, normalize,
                                    threads, values, should_stop);

@@ -64,9 +64,12 @@ inline const std::vector<KernelInfo>& kernel_catalogue() {
   return catalogue;
 }
 
-using AnyKernel = std::variant<CubicSplineLiu<double>, QuarticSplineEFG<double>, Exponential<double>,
-                               Lorentzian<double>, LorentzianSmooth<double>, M4<double>, M5<double>, M6<double>,
-                               Wendland<double, 2>, Wendland<double, 4>, Wendland<double, 6>, Gaussian<double>>;
+/// Every kernel type at one scalar type, in catalogue order; AnyKernel is the float64 one.
+template <class Scalar>
+using KernelVariant = std::variant<CubicSplineLiu<Scalar>, QuarticSplineEFG<Scalar>, Exponential<Scalar>,
+                                   Lorentzian<Scalar>, LorentzianSmooth<Scalar>, M4<Scalar>, M5<Scalar>, M6<Scalar>,
+                                   Wendland<Scalar, 2>, Wendland<Scalar, 4>, Wendland<Scalar, 6>, Gaussian<Scalar>>;
+using AnyKernel = KernelVariant<double>;
 
 /// The catalogue entry for a canonical name or an alias; std::invalid_argument if unknown.
 inline const KernelInfo& kernel_info(const std::string& name_or_alias) {
@@ -80,9 +83,11 @@ inline const KernelInfo& kernel_info(const std::string& name_or_alias) {
   throw std::invalid_argument("unknown kernel '" + name_or_alias + "'; known: " + known);
 }
 
-/// Builds a kernel from its name (or alias) and parameters; absent parameters take their
-/// defaults; an unknown parameter or a bad value throws std::invalid_argument.
-inline AnyKernel make_kernel(const std::string& name_or_alias, const std::map<std::string, double>& params = {}) {
+/// Builds a kernel from its name (or alias) and parameters, at scalar type Scalar (float64
+/// unless asked); absent parameters take their defaults; an unknown parameter or a bad value
+/// throws std::invalid_argument.
+template <class Scalar = double>
+KernelVariant<Scalar> make_kernel(const std::string& name_or_alias, const std::map<std::string, double>& params = {}) {
   const KernelInfo& info = kernel_info(name_or_alias);
   std::map<std::string, double> values;
   for (const auto& spec : info.params) values[spec.name] = spec.default_value;
@@ -92,18 +97,31 @@ inline AnyKernel make_kernel(const std::string& name_or_alias, const std::map<st
     values[key] = value;
   }
   const std::string name = info.name;
-  if (name == "cubic_spline_liu") return CubicSplineLiu<double>();
-  if (name == "quartic_spline_efg") return QuarticSplineEFG<double>();
-  if (name == "exponential") return Exponential<double>(values["alpha"], values["squared"] != 0.0);
-  if (name == "lorentzian") return Lorentzian<double>(values["eps"]);
-  if (name == "lorentzian_smooth") return LorentzianSmooth<double>(values["eps"]);
-  if (name == "m4") return M4<double>();
-  if (name == "m5") return M5<double>();
-  if (name == "m6") return M6<double>();
-  if (name == "wendland_c2") return Wendland<double, 2>();
-  if (name == "wendland_c4") return Wendland<double, 4>();
-  if (name == "wendland_c6") return Wendland<double, 6>();
-  return Gaussian<double>();
+  if (name == "cubic_spline_liu") return CubicSplineLiu<Scalar>();
+  if (name == "quartic_spline_efg") return QuarticSplineEFG<Scalar>();
+  if (name == "exponential") return Exponential<Scalar>(values["alpha"], values["squared"] != 0.0);
+  if (name == "lorentzian") return Lorentzian<Scalar>(values["eps"]);
+  if (name == "lorentzian_smooth") return LorentzianSmooth<Scalar>(values["eps"]);
+  if (name == "m4") return M4<Scalar>();
+  if (name == "m5") return M5<Scalar>();
+  if (name == "m6") return M6<Scalar>();
+  if (name == "wendland_c2") return Wendland<Scalar, 2>();
+  if (name == "wendland_c4") return Wendland<Scalar, 4>();
+  if (name == "wendland_c6") return Wendland<Scalar, 6>();
+  return Gaussian<Scalar>();
+}
+
+/// The same kernel (name and parameters) at another scalar type, for example float32 for
+/// single-precision sums.
+template <class Scalar, class Other>
+KernelVariant<Scalar> kernel_as(const KernelVariant<Other>& kernel) {
+  return std::visit(
+      [](const auto& k) {
+        std::map<std::string, double> params;
+        for (const auto& p : k.params()) params[p.name] = p.value;
+        return make_kernel<Scalar>(std::decay_t<decltype(k)>::name, params);
+      },
+      kernel);
 }
 
 /// Canonical name of the kernel held.

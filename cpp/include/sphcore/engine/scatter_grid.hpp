@@ -11,6 +11,7 @@
 #include <exception>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
 #include <vector>
 
 #include "sphcore/engine/context.hpp"
@@ -58,116 +59,182 @@ struct ImageWalk {
   bool per_point_;
 };
 
-template <int D>
+// A particle image as the scatter sees it: where it is and its reach in float64, its kernel's
+// scale and weights in the sums' type Real.
+template <int D, class Real>
 struct ScatterParticle {
+  static constexpr Index kWalk = std::numeric_limits<Index>::min();
   Vector<double, D> position;
-  double reach2, inverse_h, norm, weight;
-  const double* weighted;  // F values
+  double reach2;
+  // Per axis after the first: the one periodic image whose support meets the grid (0 on open
+  // axes), or kWalk when several may.
+  PerAxis<Index, D> image;
+  Real inverse_h, norm, weight;
+  const Real* weighted;  // F values
 };
 
-template <int Axis, int D, class Kernel>
-void scatter_axis(const PeriodicBox<D>& box, const Kernel& kernel, const ScatterParticle<D>& p,
-                  const PerAxis<const double*, D>& grid, const PerAxis<double, D>& lo,
-                  const PerAxis<double, D>& spacing, const PerAxis<Index, D>& shape, Index p0, Index p1, Index nf,
-                  double used, Index base, double* values, double* sums);
+// The grid as the particles of a task see it. Point i of the row with linear index b (over the
+// axes before the last; 0 in 1D) is at out + ((b - first_row) * row_stride + i - origin) * nf.
+// With one field a task writes into its thread's copy of its points, whose rows are padded by a
+// lane group (padded), so that whole lane groups are added (zeros past a row's end); with
+// several fields it writes into the grid itself.
+template <int D, class Real>
+struct ScatterGrid {
+  const PeriodicBox<D>& box;
+  PerAxis<const double*, D> points;  // the grid points' coordinates on each axis
+  PerAxis<double, D> lo, spacing, inverse_spacing;
+  PerAxis<Index, D> shape;
+  Index nf;
+  Real* out;
+  Real* sums;  // the kernel sums (normalize), or null; one per point, at the same offsets / nf
+  Index first_row = 0, row_stride = 0, origin = 0;
+  bool padded = false;
+};
+
+template <int Axis, int D, class Real, class Kernel>
+void scatter_axis(const ScatterGrid<D, Real>& g, const Kernel& kernel, const ScatterParticle<D, Real>& p, Index p0,
+                  Index p1, double used, Index base);
+
+// Adds the particle to the points first, first + 1, ..., first + count - 1 of a row of the last
+// axis, whose distances along it are d0 + k step: the kernel in Real. The distance is formed from
+// the row's first one (d0, at most the reach) and not from the coordinates, so float32 keeps its
+// precision however far from the origin the grid lies. Rows are short (a few points per h), so
+// the kernel runs on whole lane groups, the lanes past the row's end set outside the support,
+// and only the adds run point by point.
+template <int D, class Real, class Kernel>
+SPHCORE_ALWAYS_INLINE void scatter_row(const ScatterGrid<D, Real>& g, const Kernel& kernel,
+                                       const ScatterParticle<D, Real>& p, Index first, Index count, double d0,
+                                       double step_d, double used) {
+  static_assert(lanes::kWidth == 8, "the rows of a task's copy are padded by one lane group");
+  constexpr int kW = lanes::kWidth;
+  constexpr Real R = Real(Kernel::radius()), outside = 2 * R + 1;  // q there: f = 0
+  // The points of the row are those inside the support in float64. Below float64, q is clamped
+  // to R, so that a point within rounding of the edge is not dropped by the narrower q: for a
+  // kernel with an edge jump (W_eps) that would cost the jump, far more than the rounding.
+  constexpr bool kNarrow = !std::is_same_v<Real, double>;
+  const Real inverse_h = p.inverse_h, norm = p.norm, step = Real(step_d), start = Real(d0), u = Real(used);
+  const Index nf = g.nf;
+  Real* const values = g.out + first * nf;
+  Real* const sums = g.sums ? g.sums + first : nullptr;
+  // The index k in 32-bit pieces: its conversion to Real vectorises on every instruction set.
+  constexpr Index kPiece = Index(1) << 30;
+  for (Index piece = 0; piece < count; piece += kPiece) {
+    const int n = int(std::min(kPiece, count - piece));
+    const Real from = start + Real(piece) * step;
+    for (int k0 = 0; k0 < n; k0 += kW) {
+      const int left = std::min(kW, n - k0);
+      alignas(64) Real w[kW];
+      SPHCORE_OMP_SIMD
+      for (int l = 0; l < kW; ++l) {
+        const Real d = from + Real(k0 + l) * step;
+        const Real r = std::sqrt(u + d * d) * inverse_h;
+        w[l] = norm * kernel.template f<D>(l < left ? (kNarrow ? std::min(r, R) : r) : outside);
+      }
+      const Index at = piece + k0;
+      if (g.padded) {  // whole groups: w = 0 past the row's end, inside its padding
+        const Real A = p.weighted[0], V = p.weight;
+        SPHCORE_OMP_SIMD
+        for (int l = 0; l < kW; ++l) values[at + l] += A * w[l];
+        if (sums) {
+          SPHCORE_OMP_SIMD
+          for (int l = 0; l < kW; ++l) sums[at + l] += V * w[l];
+        }
+        continue;
+      }
+      if (nf == 1) {
+        const Real A = p.weighted[0];
+        for (int l = 0; l < left; ++l) values[at + l] += A * w[l];
+      } else {
+        for (int l = 0; l < left; ++l) {
+          if (w[l] == 0) continue;
+          Real* out = values + (at + l) * nf;
+          for (Index f = 0; f < nf; ++f) out[f] += p.weighted[f] * w[l];
+        }
+      }
+      if (sums)
+        for (int l = 0; l < left; ++l) sums[at + l] += p.weight * w[l];
+    }
+  }
+}
 
 // The grid points of axis Axis within `extent` of the image coordinate c, and below them the
 // later axes (scatter_axis).
-template <int Axis, int D, class Kernel>
-void scatter_image(const PeriodicBox<D>& box, const Kernel& kernel, const ScatterParticle<D>& p,
-                   const PerAxis<const double*, D>& grid, const PerAxis<double, D>& lo,
-                   const PerAxis<double, D>& spacing, const PerAxis<Index, D>& shape, Index p0, Index p1, Index nf,
-                   double used, Index base, double* values, double* sums, double extent, double c) {
-  const Index limit_lo = Axis == 0 ? p0 : 0, limit_hi = Axis == 0 ? p1 - 1 : shape[Axis] - 1;
-  {
-    // The point indices i with |lo + (i + 1/2) spacing - c| <= extent (the extent carries the
-    // margin of reach2, and the kernel is zero beyond its support anyway).
-    const double from = (c - extent - lo[Axis]) / spacing[Axis] - 0.5;
-    const double to = (c + extent - lo[Axis]) / spacing[Axis] - 0.5;
-    if (!(from <= double(limit_hi) && to >= double(limit_lo))) return;
-    const Index i0 = from <= double(limit_lo) ? limit_lo : ceil_index(from);
-    const Index i1 = to >= double(limit_hi) ? limit_hi : floor_index(to);
-    if constexpr (Axis + 1 < D) {
-      for (Index i = i0; i <= i1; ++i) {
-        const double d = grid[Axis][i] - c;
-        scatter_axis<Axis + 1>(box, kernel, p, grid, lo, spacing, shape, p0, p1, nf, used + d * d,
-                               base * shape[Axis] + i, values, sums);
-      }
-    } else {
-      constexpr double R = double(Kernel::radius());
-      const double* g = grid[Axis];
-      const double inverse_h = p.inverse_h, norm = p.norm;
-      const Index row = base;  // (D > 1) linear index of the row; the point is row * n + i
-      const Index n_last = Axis == 0 ? 0 : shape[Axis];
-      if (nf == 1) {
-        double* out = values + row * n_last;
-        const double A = p.weighted[0], V = p.weight;
-        double* sum = sums ? sums + row * n_last : nullptr;
-        if (sum) {
-          SPHCORE_OMP_SIMD
-          for (Index i = i0; i <= i1; ++i) {
-            const double d = g[i] - c;
-            const double w = norm * kernel.template f<D>(std::sqrt(used + d * d) * inverse_h);
-            out[i] += A * w;
-            sum[i] += V * w;
-          }
-        } else {
-          SPHCORE_OMP_SIMD
-          for (Index i = i0; i <= i1; ++i) {
-            const double d = g[i] - c;
-            out[i] += A * (norm * kernel.template f<D>(std::sqrt(used + d * d) * inverse_h));
-          }
-        }
-      } else {
-        for (Index i = i0; i <= i1; ++i) {
-          const double d = g[i] - c;
-          const double q = std::sqrt(used + d * d) * inverse_h;
-          if (q > R) continue;
-          const double w = norm * kernel.template f<D>(q);
-          double* out = values + (row * n_last + i) * nf;
-          for (Index f = 0; f < nf; ++f) out[f] += p.weighted[f] * w;
-          if (sums) sums[row * n_last + i] += p.weight * w;
-        }
-      }
+template <int Axis, int D, class Real, class Kernel>
+void scatter_image(const ScatterGrid<D, Real>& g, const Kernel& kernel, const ScatterParticle<D, Real>& p, Index p0,
+                   Index p1, double used, Index base, double extent, double c) {
+  const Index limit_lo = Axis == 0 ? p0 : 0, limit_hi = Axis == 0 ? p1 - 1 : g.shape[Axis] - 1;
+  // The point indices i with |lo + (i + 1/2) spacing - c| <= extent (the extent carries the
+  // margin of reach2, and the kernel is zero beyond its support anyway).
+  const double from = (c - extent - g.lo[Axis]) * g.inverse_spacing[Axis] - 0.5;
+  const double to = (c + extent - g.lo[Axis]) * g.inverse_spacing[Axis] - 0.5;
+  if (!(from <= double(limit_hi) && to >= double(limit_lo))) return;
+  const Index i0 = from <= double(limit_lo) ? limit_lo : ceil_index(from);
+  const Index i1 = to >= double(limit_hi) ? limit_hi : floor_index(to);
+  if constexpr (Axis + 1 < D) {
+    for (Index i = i0; i <= i1; ++i) {
+      const double d = g.points[Axis][i] - c;
+      scatter_axis<Axis + 1>(g, kernel, p, p0, p1, used + d * d, base * g.shape[Axis] + i);
     }
+  } else {
+    if (i0 > i1) return;
+    const Index first = (base - g.first_row) * g.row_stride + i0 - g.origin;
+    scatter_row(g, kernel, p, first, i1 - i0 + 1, g.points[Axis][i0] - c, g.spacing[Axis], used);
   }
 }
 
 // Visits the grid points of axes Axis.. within the particle's support (each periodic image
 // whose support meets the grid), given the squared distance `used` on the earlier axes and the
 // linear index `base` of the earlier axes.
-template <int Axis, int D, class Kernel>
-void scatter_axis(const PeriodicBox<D>& box, const Kernel& kernel, const ScatterParticle<D>& p,
-                  const PerAxis<const double*, D>& grid, const PerAxis<double, D>& lo,
-                  const PerAxis<double, D>& spacing, const PerAxis<Index, D>& shape, Index p0, Index p1, Index nf,
-                  double used, Index base, double* values, double* sums) {
+template <int Axis, int D, class Real, class Kernel>
+void scatter_axis(const ScatterGrid<D, Real>& g, const Kernel& kernel, const ScatterParticle<D, Real>& p, Index p0,
+                  Index p1, double used, Index base) {
   const double remaining = p.reach2 - used;
   if (remaining < 0) return;
   const double extent = std::sqrt(remaining);
-  Index k_first = 0, k_last = 0;
-  const double length = box.length[Axis];
-  if (Axis > 0 && box.periodic(Axis)) {
-    const double top = lo[Axis] + double(shape[Axis]) * spacing[Axis];
-    k_first = clamped_index(std::ceil((lo[Axis] - extent - p.position[Axis]) / length));
-    k_last = clamped_index(std::floor((top + extent - p.position[Axis]) / length));
-  }
-  if (k_first == k_last) {  // one image (always on open axes): no walk
-    scatter_image<Axis>(box, kernel, p, grid, lo, spacing, shape, p0, p1, nf, used, base, values, sums, extent,
-                        p.position[Axis] + (k_first != 0 ? double(k_first) * length : 0.0));
+  const double length = g.box.length[Axis];
+  if (Axis == 0 || p.image[Axis] != p.kWalk) {  // one image (always on open axes): no walk
+    const Index k = Axis == 0 ? 0 : p.image[Axis];
+    scatter_image<Axis>(g, kernel, p, p0, p1, used, base, extent,
+                        p.position[Axis] + (k != 0 ? double(k) * length : 0.0));
     return;
   }
-  ImageWalk images(p.position[Axis], extent, length, lo[Axis], spacing[Axis], shape[Axis], k_first, k_last);
+  const double top = g.lo[Axis] + double(g.shape[Axis]) * g.spacing[Axis];
+  const Index k_first = clamped_index(std::ceil((g.lo[Axis] - extent - p.position[Axis]) / length));
+  const Index k_last = clamped_index(std::floor((top + extent - p.position[Axis]) / length));
+  ImageWalk images(p.position[Axis], extent, length, g.lo[Axis], g.spacing[Axis], g.shape[Axis], k_first, k_last);
   for (Index k; images.next(k);)
-    scatter_image<Axis>(box, kernel, p, grid, lo, spacing, shape, p0, p1, nf, used, base, values, sums, extent,
+    scatter_image<Axis>(g, kernel, p, p0, p1, used, base, extent,
                         p.position[Axis] + (k != 0 ? double(k) * length : 0.0));
 }
 
-// NeighbourSum::scatter_to_grid (interpolate.hpp), on the search and the sorted h.
-template <int D, class Kernel, class StopFn>
+// The periodic images of p along each axis after the first within its whole reach: p.image.
+template <int D, class Real>
+void find_images(const ScatterGrid<D, Real>& g, ScatterParticle<D, Real>& p) {
+  const double reach = std::sqrt(p.reach2);
+  for (int a = 1; a < D; ++a) {
+    p.image[a] = 0;
+    if (!g.box.periodic(a)) continue;
+    const double length = g.box.length[a], top = g.lo[a] + double(g.shape[a]) * g.spacing[a];
+    const double x = p.position[a];
+    // Image 0 alone (the usual case, without a division): it meets the grid, its neighbours don't.
+    if (x + reach >= g.lo[a] && x - reach <= top && x + length - reach > top && x - length + reach < g.lo[a]) continue;
+    const Index k_first = clamped_index(std::ceil((g.lo[a] - reach - p.position[a]) / length));
+    const Index k_last = clamped_index(std::floor((top + reach - p.position[a]) / length));
+    // None (k_first > k_last): image k_first lies wholly beyond the grid, and meets no point.
+    p.image[a] = k_first >= k_last ? k_first : p.kWalk;
+  }
+}
+
+// NeighbourSum::scatter_to_grid (interpolate.hpp), on the search and the sorted h. The sums, the
+// kernel and the grid are in Real (the kernel's scalar type), the positions and the pruning of
+// rows and images in float64.
+template <int D, class Kernel, class Real, class StopFn>
 bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const Kernel& kernel,
                      FieldsRef<double> fields, ColumnRef<double> volumes, const PerAxis<double, D>& lo,
                      const PerAxis<double, D>& spacing, const PerAxis<Index, D>& shape, bool normalize, int threads,
-                     double* values, StopFn&& should_stop) {
+                     Real* values, StopFn&& should_stop) {
+  static_assert(std::is_same_v<typename Kernel::scalar_type, Real>,
+                "the grid's values and the kernel must have the same scalar type");
   (void)threads;  // unused without OpenMP
   const PeriodicBox<D>& box = search.box();
   const Index n = Index(search.size()), nf = fields.cols();
@@ -180,14 +247,21 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
       throw std::invalid_argument("grid shape too large: its point count overflows");
     m *= shape[a];
   }
-  std::fill(values, values + m * nf, 0.0);
-  std::vector<double> kernel_sum(normalize ? static_cast<std::size_t>(m) : 0, 0.0);
+  std::fill(values, values + m * nf, Real(0));
+  std::vector<Real> kernel_sum(normalize ? static_cast<std::size_t>(m) : 0, Real(0));
   constexpr double R = double(Kernel::radius());
   const auto& order = search.order();
-  std::vector<double> weight(static_cast<std::size_t>(n)), weighted(static_cast<std::size_t>(n * nf));
+  const double sigma = double(kernel.sigma(D));
+  // Per particle, in slot order: V_j, V_j A_j, 1 / h_j and sigma / h_j^D.
+  std::vector<Real> weight(static_cast<std::size_t>(n)), weighted(static_cast<std::size_t>(n * nf));
+  std::vector<Real> inverse_h(static_cast<std::size_t>(n)), norm(static_cast<std::size_t>(n));
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(usable_threads(threads)))
   for (Index s = 0; s < n; ++s) {
-    weight[s] = volumes(order[s]);
-    for (Index f = 0; f < nf; ++f) weighted[s * nf + f] = volumes(order[s]) * fields(order[s], f);
+    weight[s] = Real(volumes(order[s]));
+    for (Index f = 0; f < nf; ++f) weighted[s * nf + f] = Real(volumes(order[s]) * fields(order[s], f));
+    const double h = particle_h(s);
+    inverse_h[s] = Real(1.0 / h);
+    norm[s] = Real(sigma * inverse_power<D>(h));
   }
   // Tasks are runs of points along axis 0 (single planes in 2D and 3D). Every image along axis 0
   // of a particle whose support reaches a grid point is listed under each task it reaches, so a
@@ -234,47 +308,88 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
     for (std::size_t e = 0; e < entry_particle.size(); ++e)
       for (Index t = entry_first[e]; t <= entry_last[e]; ++t) entries[fill[t]++] = Index(e);
   }
-  const double sigma = kernel.sigma(D);
-  double* sums = normalize ? kernel_sum.data() : nullptr;
   std::array<std::vector<double>, D> coordinates;  // the grid points' coordinates on each axis
-  std::array<const double*, D> grid;
+  ScatterGrid<D, Real> grid{box, {}, lo, spacing, {}, shape, nf, values, normalize ? kernel_sum.data() : nullptr};
+  grid.row_stride = D == 1 ? 0 : shape[D - 1];
   for (int a = 0; a < D; ++a) {
+    grid.inverse_spacing[a] = 1.0 / spacing[a];
     coordinates[a].resize(static_cast<std::size_t>(shape[a]));
     for (Index i = 0; i < shape[a]; ++i) coordinates[a][i] = lo[a] + (double(i) + 0.5) * spacing[a];
-    grid[a] = coordinates[a].data();
+    grid.points[a] = coordinates[a].data();
   }
+  const Simd simd = simd_selected();
+
+  // With one field, each task sums into its thread's zeroed copy of its points, rows padded by
+  // a lane group, and copies them out after: rows_per_task rows of `row` points.
+  const bool padded = nf == 1;
+  const Index row = D == 1 ? run : shape[D - 1];
+  Index rows_per_task = 1;
+  for (int a = 1; a + 1 < D; ++a) rows_per_task *= shape[a];
+  const Index stride = row + lanes::kWidth;
 
   Interrupt interrupt(should_stop);
   {
     std::exception_ptr error;
-    SPHCORE_OMP_PARALLEL_FOR(schedule(dynamic, 1) num_threads(usable_threads(threads)))
-    for (Index task = 0; task < tasks; ++task) {
-      if (interrupt.stopped()) continue;
-      try {
-        const Index p0 = task * run, p1 = std::min(shape[0], p0 + run);
-        for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
-          const Index entry = entries[e];
-          const Index s = entry_particle[entry];
-          const double h = particle_h(s);
-          Vector<double, D> pos;
-          for (int a = 0; a < D; ++a) pos[a] = search.coordinate(a)[s];
-          pos[0] += entry_shift[entry];
-          const ScatterParticle<D> particle{pos,       (R * h) * (R * h) * (1 + 1e-12),
-                                            1.0 / h,   sigma * inverse_power<D>(h),
-                                            weight[s], weighted.data() + s * nf};
-          scatter_axis<0>(box, kernel, particle, grid, lo, spacing, shape, p0, p1, nf, 0.0, Index(0), values, sums);
+    SPHCORE_OMP(parallel num_threads(usable_threads(threads)))
+    {
+      std::vector<Real> copy, copy_sums;
+      ScatterGrid<D, Real> mine = grid;
+      if (padded) {
+        copy.resize(static_cast<std::size_t>(rows_per_task * stride));
+        if (normalize) copy_sums.resize(copy.size());
+        mine.out = copy.data();
+        mine.sums = normalize ? copy_sums.data() : nullptr;
+        mine.row_stride = D == 1 ? 0 : stride;
+        mine.padded = true;
+      }
+      SPHCORE_OMP_FOR(schedule(dynamic, 1))
+      for (Index task = 0; task < tasks; ++task) {
+        if (interrupt.stopped()) continue;
+        try {
+          const Index p0 = task * run, p1 = std::min(shape[0], p0 + run);
+          if (padded) {
+            std::fill(copy.begin(), copy.end(), Real(0));
+            std::fill(copy_sums.begin(), copy_sums.end(), Real(0));
+            mine.first_row = D == 1 ? 0 : p0 * rows_per_task;
+            mine.origin = D == 1 ? p0 : 0;
+          }
+          // The task's loops compiled for the instruction set of the call (the row loop
+          // vectorises at its width); lane-wise updates in a fixed order, so every set gives the
+          // same sums.
+          lanes::with_lanes(simd, [&](auto) {
+            for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
+              const Index entry = entries[e];
+              const Index s = entry_particle[entry];
+              const double h = particle_h(s);
+              Vector<double, D> pos;
+              for (int a = 0; a < D; ++a) pos[a] = search.coordinate(a)[s];
+              pos[0] += entry_shift[entry];
+              ScatterParticle<D, Real> particle{pos,       (R * h) * (R * h) * (1 + 1e-12), {}, inverse_h[s], norm[s],
+                                                weight[s], weighted.data() + s * nf};
+              find_images(mine, particle);
+              scatter_axis<0>(mine, kernel, particle, p0, p1, 0.0, Index(0));
+            }
+          });
+          if (padded) {  // the task's points: rows_per_task rows (one run in 1D) from its copy
+            const Index count = D == 1 ? p1 - p0 : row;
+            const Index first = D == 1 ? p0 : p0 * rows_per_task * row;
+            for (Index r = 0; r < rows_per_task; ++r) {
+              std::copy_n(copy.data() + r * stride, count, values + first + r * row);
+              if (normalize) std::copy_n(copy_sums.data() + r * stride, count, kernel_sum.data() + first + r * row);
+            }
+          }
+          interrupt.poll();
+        } catch (...) {
+          SPHCORE_OMP(critical(sphcore_scatter_error))
+          if (!error) error = std::current_exception();
         }
-        interrupt.poll();
-      } catch (...) {
-        SPHCORE_OMP(critical(sphcore_scatter_error))
-        if (!error) error = std::current_exception();
       }
     }
     if (error) std::rethrow_exception(error);
   }
   if (interrupt.stopped()) return false;
   if (normalize) {
-    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const Real nan = std::numeric_limits<Real>::quiet_NaN();
     for (Index i = 0; i < m; ++i)
       for (Index f = 0; f < nf; ++f) values[i * nf + f] = kernel_sum[i] != 0 ? values[i * nf + f] / kernel_sum[i] : nan;
   }
