@@ -7,7 +7,8 @@ background, h from the 57th neighbour, h_max / h_min near 100); masses 1/N, dens
 f = sin(2 pi x) cos(2 pi y) + z. N = 1e5 at a 64^3 grid, and with --large also N = 1e6 at 128^3.
 
 Cases, each on one thread and on all (``workers=-1``): values by ``to_grid`` on the G^3 grid,
-values by ``interpolate`` at the same points (scatter h), gradients by ``gradient``, and
+the same in single precision (``to_grid_f32``, ``dtype=np.float32``; checked against numba's
+float64 to 1e-5), values by ``interpolate`` at the same points (scatter h), gradients by ``gradient``, and
 linear-corrected gradients (``correction="linear"``). Every timed call builds its neighbour
 structure, as the baselines do.
 
@@ -23,7 +24,7 @@ sphcore's (x numba: > 1 means sphcore is faster):
   throughput comparison only) when installed, on the same arrays.
 
     python benchmarks/real_data.py [--large] [--repeats N] [--large-repeats 1] [--problems uniform,plummer]
-        [--cases to_grid,interpolate,gradient,linear] [--threads 1,-1] [--n N --grid G]
+        [--cases to_grid,to_grid_f32,interpolate,gradient,linear] [--threads 1,-1] [--n N --grid G]
 
 AVX2 only for numba: numba reads NUMBA_CPU_NAME when it is imported, so either run
 ``NUMBA_CPU_NAME=haswell python benchmarks/real_data.py`` or pass ``--numba-cpu haswell``, which
@@ -45,18 +46,21 @@ import numpy as np
 import _baselines as baselines
 import _problems as problems
 
-CASES = ("to_grid", "interpolate", "gradient", "linear")
+CASES = ("to_grid", "to_grid_f32", "interpolate", "gradient", "linear")
 TOLERANCE = 1e-10
+TOLERANCE_F32 = 1e-5  # float32 sums against float64 (numba's), relative to the largest value
+GRID_CASES = ("to_grid", "to_grid_f32", "interpolate")
 
 
 def sphcore_case(problem: problems.Problem, case: str, threads: int) -> Callable[[], np.ndarray]:
     import sphcore
 
     x, f, h, at, volumes = problem.x, problem.f, problem.h, problem.at, problem.volumes
-    if case == "to_grid":
+    if case in ("to_grid", "to_grid_f32"):
         shape = (problem.grid,) * 3
+        dtype = np.float32 if case == "to_grid_f32" else np.float64
         return lambda: sphcore.to_grid(
-            x, f, h, problem.bounds, shape, volumes=volumes, workers=threads
+            x, f, h, problem.bounds, shape, volumes=volumes, workers=threads, dtype=dtype
         ).reshape(-1)
     if case == "interpolate":
         return lambda: sphcore.interpolate(x, f, h, at, volumes=volumes, workers=threads)
@@ -114,7 +118,7 @@ def run_problem(name: str, n: int, grid: int, repeats: int, args, rows: list[Row
             ("sarracen", args.sarracen, baselines.sarracen_grid),
             ("swiftsimio", args.swiftsimio, baselines.swiftsimio_grid),
         ):
-            if not available or not (set(args.cases) & {"to_grid", "interpolate"}):
+            if not available or not (set(args.cases) & set(GRID_CASES)):
                 continue
             run = make(problem, threads)
             run()  # compiles outside the timing
@@ -134,17 +138,17 @@ def run_problem(name: str, n: int, grid: int, repeats: int, args, rows: list[Row
                 f"{mib:.0f} MiB"
             )
             if numba_ok:
-                mode = "values" if case in ("to_grid", "interpolate") else case
+                mode = "values" if case in GRID_CASES else case
                 baselines.compile_numba(problem, mode, threads)
                 run = baselines.numba_cell_list(problem, mode, threads)
                 difference = relative_difference(run(), reference)
-                if difference <= TOLERANCE:
+                if difference <= (TOLERANCE_F32 if case == "to_grid_f32" else TOLERANCE):
                     t_numba, _, _ = problems.measure(run, repeats, keep=False)
                     row.others["numba"] = t_numba
                     text += f"; numba {t_numba:.4f} s ({pairs / t_numba:.3g} pairs/s)"
                 else:
                     text += f"; numba differs from sphcore by {difference:.2g} (not timed)"
-            if case in ("to_grid", "interpolate"):
+            if case in GRID_CASES:
                 for other in ("sarracen", "swiftsimio"):
                     row.others[other] = grid_baselines.get((other, threads))
             print(text, flush=True)

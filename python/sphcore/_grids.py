@@ -382,8 +382,8 @@ def to_grid(
         (with any ``h``, and only where scattering is allowed) and forms the kernel and the sums
         in single precision, from distances taken in float64: values within about 1e-5 relative
         of float64 where the field is well above the rounding of its largest terms, half the
-        grid's memory and about 1.2-1.5x faster (see the Notes). Inputs of any float type are
-        read as float64 either way.
+        grid's memory, 1.1-1.5 times faster in the benchmarks (see the Notes). Inputs of any
+        float type are read as float64 either way.
     **options
         The other keyword options of :func:`interpolate`: ``volumes`` or ``masses`` and
         ``densities``, ``normalize``, ``correction``, ``h_query``, ``diagnostics``,
