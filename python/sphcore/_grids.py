@@ -298,6 +298,7 @@ def to_grid(
     box: BoxLike = None,
     h_mode: str = "scatter",
     method: str = "auto",
+    dtype: DTypeLike = np.float64,
     diagnostics: Literal[False] = False,
     **options: Any,
 ) -> FloatArray: ...
@@ -315,6 +316,7 @@ def to_grid(
     box: BoxLike = None,
     h_mode: str = "scatter",
     method: str = "auto",
+    dtype: DTypeLike = np.float64,
     diagnostics: Literal[True],
     **options: Any,
 ) -> WithDiagnostics: ...
@@ -332,6 +334,7 @@ def to_grid(
     box: BoxLike = None,
     h_mode: str = "scatter",
     method: str = "auto",
+    dtype: DTypeLike = np.float64,
     diagnostics: bool = False,
     **options: Any,
 ) -> FloatArray | WithDiagnostics: ...
@@ -348,6 +351,7 @@ def to_grid(
     box: BoxLike = None,
     h_mode: str = "scatter",
     method: str = "auto",
+    dtype: DTypeLike = np.float64,
     **options: Any,
 ) -> FloatArray | WithDiagnostics:
     """Interpolates ``values`` onto the cell centres of a regular grid (see :func:`grid_points`).
@@ -435,5 +439,7 @@ def to_grid(
     from ._interpolator import Interpolator  # here: _interpolator imports this module
 
     interp = Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode)
-    result: FloatArray | WithDiagnostics = interp.to_grid(values, bounds, shape, method=method, **options)
+    result: FloatArray | WithDiagnostics = interp.to_grid(
+        values, bounds, shape, method=method, dtype=dtype, **options
+    )
     return result
