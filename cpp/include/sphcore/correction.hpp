@@ -109,6 +109,59 @@ Eigen::Matrix<double, N, 1> symmetric_eigenvalues(Eigen::Matrix<double, N, N> A)
   return lambda;
 }
 
+/// The smallest eigenvalue of a small symmetric matrix, accurate to a few ulps of its norm (as
+/// the Jacobi rotations above) at a fraction of their cost in 2 and 3 D. In 2 D the closed form
+/// m - hypot((a - d) / 2, b). In 3 D the trigonometric solution of the characteristic cubic
+/// (Smith 1961), which is stable for the smallest root except when the two smallest nearly
+/// coincide (r = det(B) / 2 near 1, where acos loses half the digits); there the largest root is
+/// the stable one, and the smallest is found in the plane orthogonal to its eigenvector, by the
+/// 2 D form.
+template <int N>
+double smallest_eigenvalue(const Eigen::Matrix<double, N, N>& A) {
+  if constexpr (N == 1) {
+    return A(0, 0);
+  } else if constexpr (N == 2) {
+    return 0.5 * (A(0, 0) + A(1, 1)) - std::hypot(0.5 * (A(0, 0) - A(1, 1)), A(0, 1));
+  } else if constexpr (N == 3) {
+    const double q = A.trace() / 3;
+    const double b00 = A(0, 0) - q, b11 = A(1, 1) - q, b22 = A(2, 2) - q;
+    const double a01 = A(0, 1), a02 = A(0, 2), a12 = A(1, 2);
+    const double p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2 * (a01 * a01 + a02 * a02 + a12 * a12);
+    if (!(p2 > 0)) return q;  // a multiple of the identity
+    const double p = std::sqrt(p2 / 6);
+    const double det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02);
+    const double r = std::max(-1.0, std::min(1.0, det / (2 * p * p * p)));
+    const double phi = std::acos(r) / 3;
+    constexpr double third_turn = 2.0943951023931954923;  // 2 pi / 3
+    if (r <= 0.5) return q + 2 * p * std::cos(phi + third_turn);
+    // The largest eigenvalue is then at least 1.7 p above the others: its eigenvector is the
+    // largest cross product of two rows of A - lambda I.
+    const double top = q + 2 * p * std::cos(phi);
+    Eigen::Matrix<double, 3, 3> M = A;
+    M.diagonal().array() -= top;
+    const Eigen::Matrix<double, 3, 1> c0 = M.row(0).transpose().cross(M.row(1).transpose());
+    const Eigen::Matrix<double, 3, 1> c1 = M.row(0).transpose().cross(M.row(2).transpose());
+    const Eigen::Matrix<double, 3, 1> c2 = M.row(1).transpose().cross(M.row(2).transpose());
+    const double n0 = c0.squaredNorm(), n1 = c1.squaredNorm(), n2 = c2.squaredNorm();
+    Eigen::Matrix<double, 3, 1> v = n0 >= n1 && n0 >= n2 ? c0 : (n1 >= n2 ? c1 : c2);
+    const double norm = v.norm();
+    if (!(norm > 0)) return symmetric_eigenvalues<3>(A)(0);
+    v /= norm;
+    // An orthonormal basis (u, w) of the plane orthogonal to v, and A restricted to it.
+    const int k = std::abs(v(0)) <= std::abs(v(1)) && std::abs(v(0)) <= std::abs(v(2))
+                      ? 0
+                      : (std::abs(v(1)) <= std::abs(v(2)) ? 1 : 2);
+    const Eigen::Matrix<double, 3, 1> u = v.cross(Eigen::Matrix<double, 3, 1>::Unit(k)).normalized();
+    const Eigen::Matrix<double, 3, 1> w = v.cross(u);
+    const Eigen::Matrix<double, 3, 1> Au = A * u, Aw = A * w;
+    Eigen::Matrix<double, 2, 2> plane;
+    plane << u.dot(Au), u.dot(Aw), u.dot(Aw), w.dot(Aw);
+    return smallest_eigenvalue<2>(plane);
+  } else {
+    return symmetric_eigenvalues<N>(A)(0);
+  }
+}
+
 /// Relative threshold of the rank tests (see the header comment): far above the rounding of the
 /// sums that form the matrices (a few units in the last place per pair), far below any
 /// correction matrix worth inverting.
@@ -164,8 +217,9 @@ struct CentredMoments {
   double bonet_lok_size = 0;  // sum V_j (|g_j| + W_j |s1| / s0) |e_j| / s0
 };
 
-/// Second pass over the recorded pairs, given s0 > 0 and s1 from the first. `field_moments`
-/// receives sum V_j A_j W_j e_j / s0 for each field (#fields by D) when `linear`.
+/// Second pass over the recorded pairs, given s0 > 0 and s1 from the first: the centroid, and
+/// with `linear` the covariance, with `field_moments` receiving sum V_j A_j W_j e_j / s0 for each
+/// field (#fields by D); otherwise Bonet-Lok's G and its size.
 template <int D>
 CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const Vector<double, D>& s1, bool linear,
                                   double* field_moments) {
@@ -183,9 +237,28 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
   }
   offset /= s0;
   out.centroid = anchor + offset;
+  if (linear) {
+    // The covariance's upper triangle and the field moments, each pair weighted by V W / s0.
+    double upper[D * (D + 1) / 2] = {};
+    std::fill(field_moments, field_moments + nf * D, 0.0);
+    for (std::int64_t k = 0; k < n; ++k) {
+      const double* r = pairs[k];
+      double e[D];
+      for (int a = 0; a < D; ++a) e[a] = (r[a] - anchor[a]) - offset[a];
+      const double w = r[D] / s0, vw = r[2 * D + 1] * r[D] / s0;
+      for (int a = 0, u = 0; a < D; ++a)
+        for (int b = a; b < D; ++b, ++u) upper[u] += vw * (e[a] * e[b]);
+      for (std::int64_t f = 0; f < nf; ++f) {
+        const double scaled = r[2 * D + 2 + f] * w;
+        for (int a = 0; a < D; ++a) field_moments[f * D + a] += scaled * e[a];
+      }
+    }
+    for (int a = 0, u = 0; a < D; ++a)
+      for (int b = a; b < D; ++b, ++u) out.covariance(a, b) = out.covariance(b, a) = upper[u];
+    return out;
+  }
   const Vector<double, D> mean_slope = s1 / s0;
   const double slope_size = mean_slope.norm();
-  if (linear) std::fill(field_moments, field_moments + nf * D, 0.0);
   for (std::int64_t k = 0; k < n; ++k) {
     const double* r = pairs[k];
     Vector<double, D> e, g;
@@ -197,13 +270,6 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
     const Vector<double, D> shepard_slope = (g - w * mean_slope) / s0;  // grad W~_j
     out.bonet_lok.noalias() += V * (shepard_slope * e.transpose());
     out.bonet_lok_size += V * (g.norm() + w * slope_size) / s0 * e.norm();
-    if (linear) {
-      out.covariance.noalias() += (V * w / s0) * (e * e.transpose());
-      for (std::int64_t f = 0; f < nf; ++f) {
-        const double scaled = r[2 * D + 2 + f] * w / s0;
-        for (int a = 0; a < D; ++a) field_moments[f * D + a] += scaled * e[a];
-      }
-    }
   }
   return out;
 }

@@ -187,6 +187,7 @@ struct Candidates {
   std::vector<Index> row_begin, row_end;
   std::vector<double> row_shift, packed_weight, packed_field;
   std::vector<double> packed_inverse_h, packed_norm;  // the pairs' own 1/h and sigma / h^D
+  std::array<std::vector<double>, D> packed_x;        // the pairs' positions (full moments)
   Index rows = 0;
   void grow_rows(Index needed) {
     const std::size_t n = static_cast<std::size_t>(std::max<Index>({needed, 2 * Index(row_begin.size()), 64}));
@@ -198,7 +199,8 @@ struct Candidates {
   void grow_selection(Index needed) {
     const std::size_t want = static_cast<std::size_t>(needed);
     if (scratch.size() >= want && kernel_values.size() >= want && selected.size() >= want &&
-        packed_weight.size() >= want && packed_field.size() >= want && packed_inverse_h.size() >= want)
+        packed_weight.size() >= want && packed_field.size() >= want && packed_inverse_h.size() >= want &&
+        packed_x[0].size() >= want)
       return;
     const std::size_t n = static_cast<std::size_t>(std::max<Index>({needed, 2 * Index(packed_field.size()), 256}));
     if (scratch.size() < n) scratch.resize(n);
@@ -208,6 +210,8 @@ struct Candidates {
     if (packed_field.size() < n) packed_field.resize(n);
     if (packed_inverse_h.size() < n) packed_inverse_h.resize(n);
     if (packed_norm.size() < n) packed_norm.resize(n);
+    for (auto& column : packed_x)
+      if (column.size() < n) column.resize(n);
   }
 
   PairBlock<D> block;  // the full moments' pairs, eight at a time

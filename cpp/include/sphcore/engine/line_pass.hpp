@@ -77,7 +77,6 @@ struct LineBuffer {
   std::array<std::vector<double>, D> x;
   std::vector<double> weight, field;  // V_j and V_j A_j (field 0)
   std::vector<Index> slot;            // the sorted particle (for the fields after the first)
-  std::vector<Index> position;        // 0, 1, 2, ... (the pairs of full moments record it)
   std::vector<Index> start;           // block (kx, ky) begins at start[kx ny + ky]
   std::vector<Index> row_base;        // per stencil row: linear index of its cell at x = y = 0
   std::vector<Point> row_shift;
@@ -236,47 +235,52 @@ void build_line(const Job<D>& job, const PerAxis<Index, D>& cell, Index cx_lo, I
     buf.start[blocks] = total;
     buf.size = total;
     buf.grow(total, slots);
-    if (Index(buf.position.size()) < total) {
-      const Index old = Index(buf.position.size());
-      buf.position.resize(static_cast<std::size_t>(total));
-      for (Index u = old; u < total; ++u) buf.position[u] = u;
-    }
     lanes::with_lanes(job.simd, [&](auto lanes) { fill_line<decltype(lanes)>(job, slots, buf); });
   } else {
     (void)job, (void)cell, (void)cx_lo, (void)cx_hi, (void)cy_lo, (void)cy_hi, (void)slots, (void)weights, (void)buf;
   }
 }
 
-// The full moments of a query from its k packed pairs at `offset` (their buffer positions in
-// `selected`): the sums of the general loop in `query`, over the pairs inside the support only.
+// The full moments of a query from its k packed pairs at `offset` (r^2, positions, V_j, V_j A_j,
+// and with more fields their slots): the sums of the general loop in `query`, over the pairs
+// inside the support only, eight at a time in the call's lanes.
 template <int D, class Kernel>
 void moments_from_pairs(const Kernel& kernel, const Job<D>& job, const Vector<double, D>& y, Index k, Index offset,
-                        double inverse_h, double norm, const LineBuffer<D>& line, Accumulator<D>& acc,
-                        Candidates<D>& cand) {
+                        double inverse_h, double norm, Accumulator<D>& acc, Candidates<D>& cand) {
   const Index nf = job.nf;
   acc.reset(nf, Moments::full, job.request.correction != Correction::none);
-  const Index* const position = cand.selected.data() + offset;
   PairBlock<D>& b = cand.block;
   b.start(nf);
   cand.moments.start(nf);
-  for (Index u = 0; u < k; ++u) {
-    const Index t = position[u];
-    const int l = b.n++;
-    double r2 = 0;
-    for (int a = 0; a < D; ++a) {
-      const double d = y[a] - line.x[a][t];
-      b.dx[a][l] = d;
-      r2 += d * d;
+  const double* const r2s = cand.scratch.data() + offset;
+  const double* const pw = cand.packed_weight.data() + offset;
+  const double* const pa = cand.packed_field.data() + offset;
+  const Index* const slot = cand.selected.data() + offset;
+  const double* px[D];
+  for (int a = 0; a < D; ++a) px[a] = cand.packed_x[a].data() + offset;
+  lanes::with_lanes(job.simd, [&](auto lanes) {
+    using L = decltype(lanes);
+    MomentSums<L, D> sums;
+    sums.start();
+    for (int l = 0; l < lanes::kWidth; ++l) {
+      b.inverse_h[l] = inverse_h;
+      b.norm[l] = norm;
     }
-    b.r2[l] = r2;
-    b.inverse_h[l] = inverse_h;
-    b.norm[l] = norm;
-    b.weight[l] = line.weight[t];
-    b.fields[l] = line.field[t];
-    for (Index f = 1; f < nf; ++f) b.fields[f * lanes::kWidth + l] = job.weighted[line.slot[t] * nf + f];
-    if (b.n == lanes::kWidth) flush_block(kernel, job, cand, acc);
-  }
-  if (b.n > 0) flush_block(kernel, job, cand, acc);
+    for (Index u = 0; u < k; u += lanes::kWidth) {
+      const Index left = k - u;
+      for (int a = 0; a < D; ++a) L::storeu(b.dx[a], L::sub(L::set1(y[a]), L::load_n(px[a] + u, left)));
+      L::storeu(b.r2, L::load_n(r2s + u, left));
+      L::storeu(b.weight, L::load_n(pw + u, left));
+      L::storeu(b.fields.data(), L::load_n(pa + u, left));
+      b.n = int(std::min<Index>(left, lanes::kWidth));
+      for (Index f = 1; f < nf; ++f)
+        for (int l = 0; l < lanes::kWidth; ++l)
+          b.fields[f * lanes::kWidth + l] = l < b.n ? job.weighted[slot[u + l] * nf + f] : 0.0;
+      block_moments(kernel, b, nf, sums, cand.moments, acc);
+    }
+    b.n = 0;
+    sums.store(cand.moments);
+  });
   cand.moments.finish(acc);
 }
 
@@ -288,7 +292,7 @@ void values_line(const Kernel& kernel, const Job<D>& job, const Index* query_ord
   const LevelledGrid<D>& search = job.search;
   if (search.levels() == 1) {
     constexpr bool full = Mo == Moments::full;
-    // Full moments read V_j and the positions from the buffer (the pairs record them).
+    // Full moments pack V_j and the positions with the pairs.
     const bool with_weight = full || job.request.normalize || job.out.kernel_sum != nullptr;
     const bool slots = job.nf > 1;
     double radius, inverse_h, norm, cut2;
@@ -346,7 +350,8 @@ void values_line(const Kernel& kernel, const Job<D>& job, const Index* query_ord
       for (int a = 0; a < D; ++a) pass.x[a] = line.x[a].data();
       pass.weight = line.weight.data();
       pass.field = line.field.data();
-      pass.slot = full ? line.position.data() : (slots ? line.slot.data() : nullptr);
+      pass.slot = slots ? line.slot.data() : nullptr;
+      pass.positions = full;
       Index total = 0;
       for (Index kx = std::max(cx - K0, line.x0) - line.x0; kx <= std::min(cx + K0, line.x1) - line.x0; ++kx) {
         const Index from = line.start[kx * line.ny + ky0], to = line.start[kx * line.ny + ky1];
@@ -362,10 +367,10 @@ void values_line(const Kernel& kernel, const Job<D>& job, const Index* query_ord
       const Index slot = (total + 2 * lanes::kWidth) / lanes::kWidth * lanes::kWidth;
       cand.grow_selection(count * slot);
       Index k[kGroup] = {};
-      compact_range(job.simd, pass, ys, cut, count, slot, with_weight && !full, cand, k);
+      compact_range(job.simd, pass, ys, cut, count, slot, with_weight, cand, k);
       if constexpr (full) {
         for (int q = 0; q < count; ++q) {
-          moments_from_pairs(kernel, job, ys[q], k[q], q * slot, inverse_h, norm, line, acc, cand);
+          moments_from_pairs(kernel, job, ys[q], k[q], q * slot, inverse_h, norm, acc, cand);
           finish<Mo>(job, ids[q], acc);
         }
         t += count;

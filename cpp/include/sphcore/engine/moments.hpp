@@ -13,10 +13,11 @@ namespace sphcore {
 namespace detail {
 SPHCORE_LANES_CODE_BEGIN
 
-// block_moments on the block's pairs (the lanes after them zeroed), in the call's instruction
-// set; the block is then empty.
-template <int D, class Kernel>
-void flush_block(const Kernel& kernel, const Job<D>& job, Candidates<D>& cand, Accumulator<D>& acc) {
+// block_moments on the block's pairs (the lanes after them zeroed), in the lanes L of the
+// caller's instruction set; the block is then empty.
+template <class L, int D, class Kernel>
+SPHCORE_ALWAYS_INLINE void flush_block(const Kernel& kernel, const Job<D>& job, Candidates<D>& cand,
+                                       MomentSums<L, D>& sums, Accumulator<D>& acc) {
   PairBlock<D>& b = cand.block;
   const Index nf = job.nf;
   for (int l = b.n; l < lanes::kWidth; ++l) {
@@ -24,14 +25,15 @@ void flush_block(const Kernel& kernel, const Job<D>& job, Candidates<D>& cand, A
     b.r2[l] = b.inverse_h[l] = b.norm[l] = b.weight[l] = 0;
     for (Index f = 0; f < nf; ++f) b.fields[f * lanes::kWidth + l] = 0;
   }
-  lanes::with_lanes(job.simd, [&](auto) { block_moments(kernel, b, nf, cand.moments, acc); });
+  block_moments(kernel, b, nf, sums, cand.moments, acc);
   b.n = 0;
 }
 
 // The moments of the pairs of y with one level's copied candidates.
-template <SmoothingMode Mode, int D, class Kernel>
-void full_moments(const Kernel& kernel, const Job<D>& job, const Vector<double, D>& y, double hq, const LevelCopy<D>& c,
-                  Accumulator<D>& acc, Candidates<D>& cand) {
+template <class L, SmoothingMode Mode, int D, class Kernel>
+SPHCORE_ALWAYS_INLINE void full_moments(const Kernel& kernel, const Job<D>& job, const Vector<double, D>& y, double hq,
+                                        const LevelCopy<D>& c, MomentSums<L, D>& sums, Accumulator<D>& acc,
+                                        Candidates<D>& cand) {
   constexpr double R = double(Kernel::radius());
   const Index nf = job.nf;
   const double sigma = kernel.sigma(D);
@@ -79,7 +81,7 @@ void full_moments(const Kernel& kernel, const Job<D>& job, const Vector<double, 
     b.norm[l] = norm;
     b.weight[l] = weight[t];
     for (Index f = 0; f < nf; ++f) b.fields[f * lanes::kWidth + l] = weighted[f * capacity + t];
-    if (b.n == lanes::kWidth) flush_block(kernel, job, cand, acc);
+    if (b.n == lanes::kWidth) flush_block(kernel, job, cand, sums, acc);
   }
 }
 
@@ -125,11 +127,17 @@ void query(const Kernel& kernel, const Job<D>& job, Index i, Accumulator<D>& acc
   refresh_copies(job, where, per_particle, cand);
   cand.block.start(job.nf);
   cand.moments.start(job.nf);
-  for (int l = 0; l < search.levels(); ++l) {
-    if (!(where.active >> l & 1u)) continue;
-    full_moments<Mode>(kernel, job, y, hq, cand.copies[static_cast<std::size_t>(l)], acc, cand);
-  }
-  if (cand.block.n > 0) flush_block(kernel, job, cand, acc);
+  lanes::with_lanes(job.simd, [&](auto lanes) {
+    using L = decltype(lanes);
+    MomentSums<L, D> sums;
+    sums.start();
+    for (int l = 0; l < search.levels(); ++l) {
+      if (!(where.active >> l & 1u)) continue;
+      full_moments<L, Mode>(kernel, job, y, hq, cand.copies[static_cast<std::size_t>(l)], sums, acc, cand);
+    }
+    if (cand.block.n > 0) flush_block(kernel, job, cand, sums, acc);
+    sums.store(cand.moments);
+  });
   cand.moments.finish(acc);
 }
 

@@ -48,8 +48,8 @@ void finish(const Job<D>& job, Index i, const Accumulator<D>& acc) {
         const double spread = c.covariance.trace();
         const Eigen::Matrix<double, D, D> unit = c.covariance / spread;  // trace 1
         if (spread > 0) {
-          const Vector<double, D> lambda = symmetric_eigenvalues<D>(unit);
-          if (lambda(0) > kRankTolerance) condition = (1.0 + c.centroid.squaredNorm() / spread) / lambda(0);
+          const double lambda = smallest_eigenvalue<D>(unit);
+          if (lambda > kRankTolerance) condition = (1.0 + c.centroid.squaredNorm() / spread) / lambda;
         }
         use_shepard = !(condition <= req.max_condition);
         if (!use_shepard) {

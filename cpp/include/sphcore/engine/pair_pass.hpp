@@ -116,13 +116,14 @@ struct RangePass {
   const double* weight = nullptr;
   const double* field = nullptr;
   const Index* slot = nullptr;  // when set, the packed pairs record it (fields after the first)
+  bool positions = false;       // whether the packed pairs record their positions (full moments)
   Index begin[kMaxRanges] = {}, end[kMaxRanges] = {};
   int ranges = 0;
 };
 
 // The range compaction for G queries at once, eight candidates at a time: each candidate
-// group is loaded once for all G (W: with V_j; with the slots when the pass has them).
-template <class L, int G, bool W, int D>
+// group is loaded once for all G (W: with V_j; with the slots and positions when the pass asks).
+template <class L, int G, bool W, bool P, int D>
 SPHCORE_ALWAYS_INLINE void compact_range_lanes(const RangePass<D>& p, const Vector<double, D>* ys, const double* cut2,
                                                Index slot_size, Candidates<D>& cand, Index* count) {
   using V = typename L::V;
@@ -153,6 +154,8 @@ SPHCORE_ALWAYS_INLINE void compact_range_lanes(const RangePass<D>& p, const Vect
         L::compress_store(pa + k[q], in, fv);
         if (W) L::compress_store(pw + k[q], in, wv);
         if (p.slot) L::compress_indices(inside + k[q], in, p.slot + s);
+        if (P)
+          for (int a = 0; a < D; ++a) L::compress_store(cand.packed_x[a].data() + k[q], in, xv[a]);
         k[q] += lanes::count(in);
       }
     }
@@ -160,17 +163,19 @@ SPHCORE_ALWAYS_INLINE void compact_range_lanes(const RangePass<D>& p, const Vect
 }
 
 // Packs, for each of `count` queries, the candidates of the ranges inside its support: r^2,
-// the field, (with_weight) V_j and the slot, into the candidate buffers at q * slot_size.
+// the field, (with_weight) V_j, the slot and the position, into the candidate buffers at
+// q * slot_size.
 template <int D>
 void compact_range(Simd simd, const RangePass<D>& p, const Vector<double, D>* ys, const double* cut2, int count,
                    Index slot_size, bool with_weight, Candidates<D>& cand, Index* k) {
   lanes::with_lanes(simd, [&](auto lanes) {
     using L = decltype(lanes);
     switch (count) {
-#define SPHCORE_RANGE_CASE(G)                                                             \
-  case G:                                                                                 \
-    return with_weight ? compact_range_lanes<L, G, true>(p, ys, cut2, slot_size, cand, k) \
-                       : compact_range_lanes<L, G, false>(p, ys, cut2, slot_size, cand, k);
+#define SPHCORE_RANGE_CASE(G)                                                                      \
+  case G:                                                                                          \
+    return p.positions   ? compact_range_lanes<L, G, true, true>(p, ys, cut2, slot_size, cand, k)  \
+           : with_weight ? compact_range_lanes<L, G, true, false>(p, ys, cut2, slot_size, cand, k) \
+                         : compact_range_lanes<L, G, false, false>(p, ys, cut2, slot_size, cand, k);
       SPHCORE_RANGE_CASE(1)
       SPHCORE_RANGE_CASE(2)
       SPHCORE_RANGE_CASE(3)
@@ -295,12 +300,36 @@ void m4_group(Simd simd, int count, Candidates<D>& cand, Index slot, const Index
   });
 }
 
-// The full moments of the pairs of a block, in the call's instruction set: the kernel's scalar
-// forms f and df run in a loop over the eight lanes (which vectorises), the sums go to the lane
-// partial sums, and with a correction each pair inside the support is recorded, in order.
-template <int D, class Kernel>
-SPHCORE_ALWAYS_INLINE void block_moments(const Kernel& kernel, PairBlock<D>& b, Index nf, MomentLanes<D>& m,
-                                         Accumulator<D>& acc) {
+// The lane partial sums of a query's full moments for field 0 (count, s0, s1, a0, ag), kept in
+// registers while its pairs pass; the fields after the first sum in MomentLanes. store() puts
+// them in the MomentLanes' arrays (started at zero), which combine them in their fixed order.
+template <class L, int D>
+struct MomentSums {
+  using V = typename L::V;
+  V count, s0, a0, s1[D], ag[D];
+  SPHCORE_ALWAYS_INLINE void start() {
+    count = s0 = a0 = L::set1(0);
+    for (int a = 0; a < D; ++a) s1[a] = ag[a] = L::set1(0);
+  }
+  SPHCORE_ALWAYS_INLINE void store(MomentLanes<D>& m) const {
+    L::storeu(m.count(), count);
+    L::storeu(m.s0(), s0);
+    L::storeu(m.a0(0), a0);
+    for (int a = 0; a < D; ++a) {
+      L::storeu(m.s1(a), s1[a]);
+      L::storeu(m.ag(0, a), ag[a]);
+    }
+  }
+};
+
+// The full moments of the pairs of a block (lanes b.n.. zeroed), in the call's instruction set:
+// the kernel's scalar forms f and df run in a loop over the eight lanes (which vectorises), the
+// sums go to the lane partial sums, and with a correction each pair inside the support is
+// recorded, in order.
+template <class L, int D, class Kernel>
+SPHCORE_ALWAYS_INLINE void block_moments(const Kernel& kernel, const PairBlock<D>& b, Index nf, MomentSums<L, D>& sums,
+                                         MomentLanes<D>& m, Accumulator<D>& acc) {
+  using V = typename L::V;
   constexpr double R = double(Kernel::radius());
   alignas(64) double w[lanes::kWidth], slope[lanes::kWidth], in[lanes::kWidth];
   SPHCORE_OMP_SIMD
@@ -314,38 +343,34 @@ SPHCORE_ALWAYS_INLINE void block_moments(const Kernel& kernel, PairBlock<D>& b, 
     slope[l] = inside && r > 0 ? b.norm[l] * b.inverse_h[l] * df / r : 0.0;
     in[l] = inside ? 1.0 : 0.0;
   }
-  double* const count = m.count();
-  double* const s0 = m.s0();
-  SPHCORE_OMP_SIMD
-  for (int l = 0; l < lanes::kWidth; ++l) {
-    count[l] += in[l];
-    s0[l] += b.weight[l] * w[l];
-  }
+  const V wv = L::loadu(w), sv = L::loadu(slope), weight = L::loadu(b.weight), A = L::loadu(b.fields.data());
+  sums.count = L::add(sums.count, L::loadu(in));
+  sums.s0 = L::fmadd(weight, wv, sums.s0);
+  sums.a0 = L::fmadd(A, wv, sums.a0);
+  V g[D];
   for (int a = 0; a < D; ++a) {
-    double* const s1 = m.s1(a);
-    SPHCORE_OMP_SIMD
-    for (int l = 0; l < lanes::kWidth; ++l) s1[l] += b.weight[l] * (slope[l] * b.dx[a][l]);
+    g[a] = L::mul(sv, L::loadu(b.dx[a]));
+    sums.s1[a] = L::fmadd(weight, g[a], sums.s1[a]);
+    sums.ag[a] = L::fmadd(A, g[a], sums.ag[a]);
   }
-  for (Index f = 0; f < nf; ++f) {
-    const double* const A = b.fields.data() + f * lanes::kWidth;
+  for (Index f = 1; f < nf; ++f) {
+    const V Af = L::loadu(b.fields.data() + f * lanes::kWidth);
     double* const a0 = m.a0(f);
-    SPHCORE_OMP_SIMD
-    for (int l = 0; l < lanes::kWidth; ++l) a0[l] += A[l] * w[l];
+    L::storeu(a0, L::fmadd(Af, wv, L::loadu(a0)));
     for (int a = 0; a < D; ++a) {
       double* const ag = m.ag(f, a);
-      SPHCORE_OMP_SIMD
-      for (int l = 0; l < lanes::kWidth; ++l) ag[l] += A[l] * (slope[l] * b.dx[a][l]);
+      L::storeu(ag, L::fmadd(Af, g[a], L::loadu(ag)));
     }
   }
   if (acc.record) {
     for (int l = 0; l < b.n; ++l) {
       if (!(in[l] > 0)) continue;
-      Vector<double, D> dx, g;
+      Vector<double, D> dx, gl;
       for (int a = 0; a < D; ++a) {
         dx[a] = -b.dx[a][l];
-        g[a] = slope[l] * b.dx[a][l];
+        gl[a] = slope[l] * b.dx[a][l];
       }
-      double* recorded = acc.pairs.add(dx, w[l], g, b.weight[l]);
+      double* recorded = acc.pairs.add(dx, w[l], gl, b.weight[l]);
       for (Index f = 0; f < nf; ++f) recorded[f] = b.fields[f * lanes::kWidth + l];
     }
   }
