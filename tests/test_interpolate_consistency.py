@@ -404,3 +404,42 @@ def test_box_exactly_twice_the_support_is_allowed():
     got = sphcore.interpolate(x, f, 0.25, at, volumes=1 / 8, box=1.0)  # support 0.5 = L / 2
     expected = ref.summation(x, f, 0.25, at, volumes=1 / 8, box=[1.0])[0][:, 0]
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("kernel", ["m4", "lorentzian", "wendland_c4", "gaussian"])
+@pytest.mark.parametrize("periodic", [False, True])
+def test_gradients_with_h_per_particle_on_a_clustered_set_match_the_reference(dim, kernel, periodic):
+    # Gradients with each particle's own h are scattered into the queries' grid, like the values:
+    # plain and Shepard, one field and several, against the brute-force sums.
+    n = {1: 300, 2: 1200, 3: 2500}[dim]
+    box = [1.0] * dim if periodic else None
+    x, h = clustered(dim, n, seed=60 + dim)
+    rng = np.random.default_rng(70 + dim)
+    at = rng.uniform(0.0, 1.0, (400, dim)) if periodic else rng.uniform(-0.1, 1.1, (400, dim))
+    f = np.stack([np.sin(2 * np.pi * x[:, 0]) + x[:, -1], 1.0 + x[:, 0] ** 2, np.ones(n)], axis=1)
+    volumes = rng.uniform(0.5, 1.5, n) / n
+    s1 = None  # sum V grad W, the plain gradient of the field of ones
+    for normalize in (False, True):
+        options = dict(volumes=volumes, kernel=kernel, box=box, normalize=normalize)
+        expected = ref.summation(x, f, h, at, **options)
+        grads, diag = sphcore.gradient(x, f, h, at, diagnostics=True, **options)
+        np.testing.assert_array_equal(diag.neighbours, expected[2])
+        finite = np.isfinite(expected[1])
+        np.testing.assert_array_equal(np.isfinite(grads), finite)
+        scale = np.abs(expected[1][finite]).max()
+        if s1 is None:
+            s1 = expected[1][:, 2, :]
+            tol = 1e-11 * np.abs(expected[1]) + 1e-12 * scale
+        else:
+            # Shepard's (ag - (a0 / s0) s1) / s0 cancels to about eps |A| |s1| / s0, which is large
+            # where a few neighbours sit at the edge of their support (W small, grad W not).
+            with np.errstate(invalid="ignore", divide="ignore"):
+                cancel = np.abs(f).max() * np.linalg.norm(s1, axis=1) / expected[3]
+            tol = 1e-11 * np.abs(expected[1]) + 1e-12 * scale + 1e-13 * cancel[:, None, None]
+        err = np.abs(grads - expected[1])
+        assert np.all(err[finite] <= tol[finite]), (err[finite] / tol[finite]).max()
+        one = sphcore.gradient(x, f[:, 0], h, at, **options)
+        first = finite[:, 0]
+        np.testing.assert_array_equal(np.isfinite(one), first)
+        np.testing.assert_allclose(one[first], grads[:, 0][first], rtol=1e-13, atol=1e-14 * scale)

@@ -171,10 +171,10 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
     stencil = line_stencil(search, double(Kernel::radius()) * h_query(0));
   const bool lines = stencil.usable;
 
-  // Values with each particle's own h are scattered into a grid of the queries (scatter_points.hpp),
-  // which sorts them itself.
+  // Values and gradients with each particle's own h are scattered into a grid of the queries
+  // (scatter_points.hpp), which sorts them itself; the corrections gather each query's pairs.
   const bool scatter =
-      mode == SmoothingMode::particle && moments == Moments::values && !particle_h.is_constant() && n > 0;
+      mode == SmoothingMode::particle && request.correction == Correction::none && !particle_h.is_constant() && n > 0;
 
   // Queries in spatial order, by a counting sort on their cell. For the line path, also their
   // coordinates and cells (-1 outside the grid) in that order, read there in sequence.
@@ -230,7 +230,11 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
   job.interrupt = &interrupt;
   job.simd = std::min(simd_selected(), request.simd);
   if (scatter) {
-    scatter_values(kernel, job, usable_threads(request.threads));
+    if (moments == Moments::full) {
+      scatter_values<Moments::full>(kernel, job, usable_threads(request.threads));
+    } else {
+      scatter_values<Moments::values>(kernel, job, usable_threads(request.threads));
+    }
   } else {
     dispatch(kernel, moments, mode, job, query_order.data(), 0, m, usable_threads(request.threads));
   }

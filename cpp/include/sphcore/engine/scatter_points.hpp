@@ -1,4 +1,4 @@
-// Values at arbitrary points with each particle's own smoothing length, by scattering (namespace
+// Values and gradients at arbitrary points with each particle's own smoothing length, by scattering (namespace
 // detail): the queries are sorted into a grid of cells, and each particle visits only the cells
 // its support reaches, axis by axis, with the reach left on the later axes shrunk by the distance
 // already used on the earlier ones (so the cells visited hug the sphere of its support), then tests
@@ -120,9 +120,12 @@ void place_queries(PointsRef<double, D> at, const std::vector<Index>& key, Query
   }
 }
 
-// The per-query sums, in sorted order: count, s0 = sum V_j W and a0 = sum V_j A_j W (F per query).
+// The per-query sums, in sorted order: count, s0 = sum V_j W and a0 = sum V_j A_j W (F per query);
+// for gradients also s1 = sum V_j grad W and ag = sum V_j A_j grad W, axis-major (s1[a m + u],
+// ag[(f D + a) m + u]) so that the pair loop reads them in sequence.
 struct PointSums {
-  std::vector<double> count, s0, a0;
+  std::vector<double> count, s0, a0, s1, ag;
+  Index m = 0;
 };
 
 // One particle image for the cell walk: its position, its support and its weights.
@@ -134,45 +137,65 @@ struct ScatterSource {
 };
 
 // The pairs of the particle image p with the sorted queries [b, e): those inside its support add
-// to the queries' sums.
-template <int D, class Kernel>
+// to the queries' sums (with Moments::full, the gradients' too: grad_y W = dW/dr (y - x_j) / r,
+// zero at r = 0).
+template <Moments Mo, int D, class Kernel>
 void add_pairs(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<D>& p, Index nf, Index b, Index e,
                PointSums& sums) {
   constexpr double R = double(Kernel::radius());
+  constexpr bool full = Mo == Moments::full;
   const double inverse_h = p.inverse_h, reach2 = p.reach2, norm = p.norm, V = p.weight, A = p.weighted[0];
+  const double slope_norm = norm * inverse_h;
   double* const count = sums.count.data();
   double* const s0 = sums.s0.data();
   double* const a0 = sums.a0.data();
+  double* const s1 = sums.s1.data();
+  double* const ag = sums.ag.data();
+  const Index m = sums.m;
   const double* x[D];
   for (int a = 0; a < D; ++a) x[a] = g.x[a].data();
   if (nf == 1) {
     SPHCORE_OMP_SIMD
     for (Index u = b; u < e; ++u) {
-      double r2 = 0;
+      double dx[D], r2 = 0;
       for (int a = 0; a < D; ++a) {
-        const double dx = x[a][u] - p.position[a];
-        r2 += dx * dx;
+        dx[a] = x[a][u] - p.position[a];
+        r2 += dx[a] * dx[a];
       }
-      const double q = std::sqrt(r2) * inverse_h;
+      const double r = std::sqrt(r2), q = r * inverse_h;
       const bool inside = r2 <= reach2;
       const double w = inside ? norm * pair_kernel<D>(kernel, q) : 0.0;
       count[u] += inside && q <= R ? 1.0 : 0.0;
       s0[u] += V * w;
       a0[u] += A * w;
+      if constexpr (full) {
+        const double slope = inside && r > 0 ? slope_norm * kernel.template df<D>(q) / r : 0.0;
+        for (int a = 0; a < D; ++a) {
+          s1[a * m + u] += V * (slope * dx[a]);
+          ag[a * m + u] += A * (slope * dx[a]);
+        }
+      }
     }
   } else {
     for (Index u = b; u < e; ++u) {
-      double r2 = 0;
+      double dx[D], r2 = 0;
       for (int a = 0; a < D; ++a) {
-        const double dx = x[a][u] - p.position[a];
-        r2 += dx * dx;
+        dx[a] = x[a][u] - p.position[a];
+        r2 += dx[a] * dx[a];
       }
       if (!(r2 <= reach2)) continue;
-      const double q = std::sqrt(r2) * inverse_h;
+      const double r = std::sqrt(r2), q = r * inverse_h;
       const double w = norm * pair_kernel<D>(kernel, q);
       count[u] += q <= R ? 1.0 : 0.0;
       s0[u] += V * w;
       for (Index f = 0; f < nf; ++f) a0[u * nf + f] += p.weighted[f] * w;
+      if constexpr (full) {
+        const double slope = r > 0 ? slope_norm * kernel.template df<D>(q) / r : 0.0;
+        for (int a = 0; a < D; ++a) {
+          s1[a * m + u] += V * (slope * dx[a]);
+          for (Index f = 0; f < nf; ++f) ag[(f * D + a) * m + u] += p.weighted[f] * (slope * dx[a]);
+        }
+      }
     }
   }
 }
@@ -180,11 +203,11 @@ void add_pairs(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<
 // Visits the cells of axes Axis.. within reach of the particle image p, given the squared distance
 // `used` to the cells of the earlier axes and the linear index `base` of those cells. On the last
 // axis the cells in reach are consecutive, so are their queries: one range per periodic image.
-template <int Axis, int D, class Kernel>
+template <Moments Mo, int Axis, int D, class Kernel>
 void visit_query_cells(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<D>& p, Index nf, double used,
                        Index base, PointSums& sums) {
   if constexpr (Axis == D) {  // 1 D: the cell of axis 0
-    add_pairs(kernel, g, p, nf, g.start[base], g.start[base + 1], sums);
+    add_pairs<Mo>(kernel, g, p, nf, g.start[base], g.start[base + 1], sums);
   } else {
     const double remaining = p.reach2 - used;
     if (remaining < 0) return;
@@ -204,23 +227,25 @@ void visit_query_cells(const Kernel& kernel, const QueryGrid<D>& g, const Scatte
       image.position[Axis] -= double(period) * g.length[Axis];
       if constexpr (Axis == D - 1) {
         const Index w1 = std::min(n - 1, w + (last - c));
-        add_pairs(kernel, g, image, nf, g.start[base + w], g.start[base + w1 + 1], sums);
+        add_pairs<Mo>(kernel, g, image, nf, g.start[base + w], g.start[base + w1 + 1], sums);
         c += w1 - w + 1;
       } else {
         const double cell_lo = lo + double(c) * edge;
         const double d = std::max({0.0, cell_lo - x, x - (cell_lo + edge)});
         if (used + d * d <= p.reach2)
-          visit_query_cells<Axis + 1>(kernel, g, image, nf, used + d * d, base + w * g.stride[Axis], sums);
+          visit_query_cells<Mo, Axis + 1>(kernel, g, image, nf, used + d * d, base + w * g.stride[Axis], sums);
         ++c;
       }
     }
   }
 }
 
-// Values (with the count and the kernel sum) at the Job's points with each particle's own h: the
-// Job's per-particle arrays (weight, weighted, inverse_h, norm, reach2, in the search's order) are
-// scattered into the queries' grid, then each query's outputs are written by finish().
-template <int D, class Kernel>
+// Values (with the count and the kernel sum), and with Moments::full the gradients, at the Job's
+// points with each particle's own h: the Job's per-particle arrays (weight, weighted, inverse_h,
+// norm, reach2, in the search's order) are scattered into the queries' grid, then each query's
+// outputs are written by finish(). Not for the corrections, which need a second pass over each
+// query's pairs.
+template <Moments Mo, int D, class Kernel>
 void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
   (void)threads;  // unused without OpenMP
   const LevelledGrid<D>& search = job.search;
@@ -276,27 +301,36 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
   sums.count.assign(static_cast<std::size_t>(m), 0.0);
   sums.s0.assign(static_cast<std::size_t>(m), 0.0);
   sums.a0.assign(static_cast<std::size_t>(m * nf), 0.0);
+  sums.m = m;
+  if (Mo == Moments::full) {
+    sums.s1.assign(static_cast<std::size_t>(m * D), 0.0);
+    sums.ag.assign(static_cast<std::size_t>(m * nf * D), 0.0);
+  }
   std::exception_ptr error;
   SPHCORE_OMP_PARALLEL_FOR(schedule(dynamic, 1) num_threads(threads))
   for (Index task = 0; task < tasks; ++task) {
     if (job.interrupt->stopped()) continue;
     try {
       const Index c0 = task * run, c1 = std::min(n0, c0 + run) - 1;
-      for (Index k = task_start[task]; k < task_start[task + 1] && !job.interrupt->stopped(); ++k) {
-        const Index entry = entries[k];
-        const Index s = entry_particle[entry];
-        ScatterSource<D> p{Vector<double, D>(), job.reach2[s], job.inverse_h[s],
-                           job.norm[s],         job.weight[s], job.weighted + s * nf};
-        for (int a = 0; a < D; ++a) p.position[a] = search.coordinate(a)[s];
-        p.position[0] += entry_shift[entry];
-        for (Index c = std::max(c0, entry_first[entry]); c <= std::min(c1, entry_last[entry]); ++c) {
-          const double cell_lo = lo0 + double(c) * edge0;
-          const double d = std::max({0.0, cell_lo - p.position[0], p.position[0] - (cell_lo + edge0)});
-          if (d * d > p.reach2) continue;
-          visit_query_cells<1>(kernel, g, p, nf, d * d, c * g.stride[0], sums);
+      // The task's loops compiled for the call's instruction set (the pair loops vectorise at its
+      // width; they do not depend on it, so neither do the sums).
+      lanes::with_lanes(job.simd, [&](auto) {
+        for (Index k = task_start[task]; k < task_start[task + 1] && !job.interrupt->stopped(); ++k) {
+          const Index entry = entries[k];
+          const Index s = entry_particle[entry];
+          ScatterSource<D> p{Vector<double, D>(), job.reach2[s], job.inverse_h[s],
+                             job.norm[s],         job.weight[s], job.weighted + s * nf};
+          for (int a = 0; a < D; ++a) p.position[a] = search.coordinate(a)[s];
+          p.position[0] += entry_shift[entry];
+          for (Index c = std::max(c0, entry_first[entry]); c <= std::min(c1, entry_last[entry]); ++c) {
+            const double cell_lo = lo0 + double(c) * edge0;
+            const double d = std::max({0.0, cell_lo - p.position[0], p.position[0] - (cell_lo + edge0)});
+            if (d * d > p.reach2) continue;
+            visit_query_cells<Mo, 1>(kernel, g, p, nf, d * d, c * g.stride[0], sums);
+          }
+          job.interrupt->poll();  // a task can hold many particles: each one is a unit of work
         }
-        job.interrupt->poll();  // a task can hold many particles: each one is a unit of work
-      }
+      });
     } catch (...) {
       SPHCORE_OMP(critical(sphcore_scatter_points_error))
       if (!error) error = std::current_exception();
@@ -308,11 +342,15 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
   std::vector<double> buffer(static_cast<std::size_t>(Accumulator<D>::buffer_size(nf)));
   Accumulator<D> acc(buffer.data(), nf);
   for (Index u = 0; u < m; ++u) {
-    acc.reset(nf, Moments::values);
+    acc.reset(nf, Mo);
     acc.count = static_cast<std::int64_t>(sums.count[u]);
     acc.s0 = sums.s0[u];
     for (Index f = 0; f < nf; ++f) acc.a0[f] = sums.a0[u * nf + f];
-    finish<Moments::values>(job, g.order[u], acc);
+    if constexpr (Mo == Moments::full) {
+      for (int a = 0; a < D; ++a) acc.s1[a] = sums.s1[a * m + u];
+      for (Index f = 0; f < nf * D; ++f) acc.ag[f] = sums.ag[f * m + u];
+    }
+    finish<Mo>(job, g.order[u], acc);
   }
 }
 
