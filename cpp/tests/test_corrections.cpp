@@ -29,8 +29,8 @@ sphcore::PairRecords<2> records(const std::vector<Pair>& pairs, double volume_sc
   s1.setZero();
   for (const auto& p : pairs) {
     const double V = p.V * volume_scale;
-    double* field = r.add(p.d, p.w, p.g, V);
-    field[0] = V * p.A;
+    const double VA = V * p.A;
+    r.add(p.d, p.w, p.g, V, &VA);
     s0 += V * p.w;
     s1 += V * p.g;
   }

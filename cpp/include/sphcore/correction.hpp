@@ -42,7 +42,15 @@
 #include <limits>
 #include <vector>
 
+#include "sphcore/pairs/lanes.hpp"
 #include "sphcore/types.hpp"
+
+// The lane-wise loops below vectorise (under OpenMP's simd, where available).
+#if defined(_OPENMP)
+#define SPHCORE_CORRECTION_SIMD _Pragma("omp simd")
+#else
+#define SPHCORE_CORRECTION_SIMD
+#endif
 
 namespace sphcore {
 
@@ -168,43 +176,64 @@ double smallest_eigenvalue(const Eigen::Matrix<double, N, N>& A) {
 inline constexpr double kRankTolerance = 1e-12;
 
 /// The in-support pairs of one query, recorded by the pair loop for the corrections' second
-/// pass: per pair d = x_j - y (D), W_j, g_j = grad_y W_j (D), V_j, then V_j A_j for each field.
+/// pass, column by column: d = x_j - y (columns 0 .. D - 1), W_j (D), g_j = grad_y W_j
+/// (D + 1 .. 2 D), V_j (2 D + 1), then V_j A_j for each field (2 D + 2 + f). Every column has room
+/// for kSlack rows past the last pair, so a pair loop can store whole lane groups.
 template <int D>
 class PairRecords {
  public:
+  static constexpr std::int64_t kSlack = 8;
   void start(std::int64_t fields) {
-    stride_ = 2 * D + 2 + fields;
+    columns_ = 2 * D + 2 + fields;
     size_ = 0;
     heaviest_ = 0;
     heaviest_weight_ = -1;
+    reserve(0);
   }
-  double* add() {  // room for one pair
-    const std::size_t need = static_cast<std::size_t>((size_ + 1) * stride_);
-    if (data_.size() < need) data_.resize(std::max<std::size_t>(need, 2 * data_.size()));
-    return data_.data() + (size_++) * stride_;
+  /// Room for `more` pairs (and kSlack rows) after the current ones.
+  void reserve(std::int64_t more) {
+    const std::int64_t need = size_ + more + kSlack;
+    if (need <= capacity_ && std::int64_t(data_.size()) >= columns_ * capacity_) return;
+    const std::int64_t capacity = std::max<std::int64_t>(need, 2 * capacity_);
+    std::vector<double> grown(static_cast<std::size_t>(columns_ * capacity));
+    for (std::int64_t c = 0; c < columns_ && capacity_ > 0; ++c)
+      std::copy(data_.begin() + c * capacity_, data_.begin() + c * capacity_ + size_, grown.begin() + c * capacity);
+    data_.swap(grown);
+    capacity_ = capacity;
   }
-  /// Appends a pair; returns where its fields' V_j A_j go.
-  double* add(const Vector<double, D>& d, double w, const Vector<double, D>& g, double V) {
-    double* r = add();
-    for (int a = 0; a < D; ++a) r[a] = d[a];
-    r[D] = w;
-    for (int a = 0; a < D; ++a) r[D + 1 + a] = g[a];
-    r[2 * D + 1] = V;
-    if (V * w > heaviest_weight_) {  // the first of equals
-      heaviest_weight_ = V * w;
-      heaviest_ = size_ - 1;
-    }
-    return r + 2 * D + 2;
+  double* column(std::int64_t c) { return data_.data() + c * capacity_; }
+  const double* column(std::int64_t c) const { return data_.data() + c * capacity_; }
+  /// Takes the `count` pairs written into the columns after the current ones (the heaviest is
+  /// updated in their order).
+  void added(std::int64_t count) {
+    const double* w = column(D);
+    const double* V = column(2 * D + 1);
+    for (std::int64_t k = size_; k < size_ + count; ++k)
+      if (V[k] * w[k] > heaviest_weight_) {  // the first of equals
+        heaviest_weight_ = V[k] * w[k];
+        heaviest_ = k;
+      }
+    size_ += count;
+    reserve(0);
+  }
+  /// Appends a pair, with V_j A_j of the fields from VA.
+  void add(const Vector<double, D>& d, double w, const Vector<double, D>& g, double V, const double* VA) {
+    const std::int64_t k = size_;
+    for (int a = 0; a < D; ++a) column(a)[k] = d[a];
+    column(D)[k] = w;
+    for (int a = 0; a < D; ++a) column(D + 1 + a)[k] = g[a];
+    column(2 * D + 1)[k] = V;
+    for (std::int64_t f = 0; f < fields(); ++f) column(2 * D + 2 + f)[k] = VA[f];
+    added(1);
   }
   /// The pair with the largest V_j W_j (the first of equals).
   std::int64_t heaviest() const { return heaviest_; }
   std::int64_t size() const { return size_; }
-  std::int64_t fields() const { return stride_ - (2 * D + 2); }
-  const double* operator[](std::int64_t k) const { return data_.data() + k * stride_; }
+  std::int64_t fields() const { return columns_ - (2 * D + 2); }
 
  private:
   std::vector<double> data_;
-  std::int64_t stride_ = 0, size_ = 0, heaviest_ = 0;
+  std::int64_t columns_ = 0, capacity_ = 0, size_ = 0, heaviest_ = 0;
   double heaviest_weight_ = -1;
 };
 
@@ -223,54 +252,131 @@ struct CentredMoments {
 template <int D>
 CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const Vector<double, D>& s1, bool linear,
                                   double* field_moments) {
+  constexpr int L = 8;  // lane partial sums, combined in a fixed order: the loops vectorise
   CentredMoments<D> out;
   const std::int64_t n = pairs.size(), nf = pairs.fields();
   if (n == 0 || !(s0 > 0)) return out;
+  const double* d[D];
+  const double* g[D];
+  for (int a = 0; a < D; ++a) {
+    d[a] = pairs.column(a);
+    g[a] = pairs.column(D + 1 + a);
+  }
+  const double* const w = pairs.column(D);
+  const double* const V = pairs.column(2 * D + 1);
   // The anchor: the heaviest pair (largest V_j W_j, the first of equals). The centroid's offset
   // from it is then a sum of lighter pairs' separations, and the centred separation of the pair
   // that weighs most is accurate to its last bit.
-  const Eigen::Map<const Vector<double, D>> anchor(pairs[pairs.heaviest()]);
-  Vector<double, D> offset = Vector<double, D>::Zero();  // sum V W (d - anchor)
-  for (std::int64_t k = 0; k < n; ++k) {
-    const double* r = pairs[k];
-    for (int a = 0; a < D; ++a) offset[a] += r[2 * D + 1] * r[D] * (r[a] - anchor[a]);
+  double anchor[D];
+  for (int a = 0; a < D; ++a) anchor[a] = d[a][pairs.heaviest()];
+  // The loops below read whole lane groups (the columns have room past the last pair) and
+  // select the pairs' lanes, so that they vectorise without control flow.
+  alignas(64) double part[D][L] = {};  // sum V W (d - anchor)
+  for (std::int64_t k0 = 0; k0 < n; k0 += L) {
+    for (int a = 0; a < D; ++a) {
+      SPHCORE_CORRECTION_SIMD
+      for (int l = 0; l < L; ++l) {
+        const std::int64_t k = k0 + l;
+        const double term = V[k] * w[k] * (d[a][k] - anchor[a]);
+        part[a][l] += k < n ? term : 0.0;
+      }
+    }
   }
-  offset /= s0;
-  out.centroid = anchor + offset;
+  Vector<double, D> offset;
+  for (int a = 0; a < D; ++a) offset[a] = detail::combine_lanes(part[a]) / s0;
+  for (int a = 0; a < D; ++a) out.centroid[a] = anchor[a] + offset[a];
+  alignas(64) double e[D][L], scale[L];
+  // e_j = (d_j - anchor) - offset of the lane group from k0 (zero past the last pair).
+  auto centred = [&](std::int64_t k0) {
+    for (int a = 0; a < D; ++a) {
+      SPHCORE_CORRECTION_SIMD
+      for (int l = 0; l < L; ++l) {
+        const std::int64_t k = k0 + l;
+        const double centred_k = (d[a][k] - anchor[a]) - offset[a];
+        e[a][l] = k < n ? centred_k : 0.0;
+      }
+    }
+  };
   if (linear) {
     // The covariance's upper triangle and the field moments, each pair weighted by V W / s0.
-    double upper[D * (D + 1) / 2] = {};
-    std::fill(field_moments, field_moments + nf * D, 0.0);
-    for (std::int64_t k = 0; k < n; ++k) {
-      const double* r = pairs[k];
-      double e[D];
-      for (int a = 0; a < D; ++a) e[a] = (r[a] - anchor[a]) - offset[a];
-      const double w = r[D] / s0, vw = r[2 * D + 1] * r[D] / s0;
+    constexpr int U = D * (D + 1) / 2;
+    alignas(64) double upper[U][L] = {}, vw[L];
+    alignas(64) double fixed[4 * D * L] = {};  // up to four fields without an allocation
+    std::vector<double> more(nf > 4 ? static_cast<std::size_t>(nf * D * L) : 0, 0.0);
+    double* const field_part = nf > 4 ? more.data() : fixed;
+    for (std::int64_t k0 = 0; k0 < n; k0 += L) {
+      centred(k0);
+      SPHCORE_CORRECTION_SIMD
+      for (int l = 0; l < L; ++l) {
+        const std::int64_t k = k0 + l;
+        const double vw_k = V[k] * w[k] / s0, scale_k = w[k] / s0;
+        vw[l] = k < n ? vw_k : 0.0;
+        scale[l] = k < n ? scale_k : 0.0;
+      }
       for (int a = 0, u = 0; a < D; ++a)
-        for (int b = a; b < D; ++b, ++u) upper[u] += vw * (e[a] * e[b]);
+        for (int b = a; b < D; ++b, ++u) {
+          double* const up = upper[u];
+          SPHCORE_CORRECTION_SIMD
+          for (int l = 0; l < L; ++l) up[l] += vw[l] * (e[a][l] * e[b][l]);
+        }
       for (std::int64_t f = 0; f < nf; ++f) {
-        const double scaled = r[2 * D + 2 + f] * w;
-        for (int a = 0; a < D; ++a) field_moments[f * D + a] += scaled * e[a];
+        const double* const VA = pairs.column(2 * D + 2 + f) + k0;
+        alignas(64) double scaled[L];
+        SPHCORE_CORRECTION_SIMD
+        for (int l = 0; l < L; ++l) {
+          const double product = VA[l] * scale[l];
+          scaled[l] = k0 + l < n ? product : 0.0;
+        }
+        for (int a = 0; a < D; ++a) {
+          double* const fp = field_part + (f * D + a) * L;
+          SPHCORE_CORRECTION_SIMD
+          for (int l = 0; l < L; ++l) fp[l] += scaled[l] * e[a][l];
+        }
       }
     }
     for (int a = 0, u = 0; a < D; ++a)
-      for (int b = a; b < D; ++b, ++u) out.covariance(a, b) = out.covariance(b, a) = upper[u];
+      for (int b = a; b < D; ++b, ++u) out.covariance(a, b) = out.covariance(b, a) = detail::combine_lanes(upper[u]);
+    for (std::int64_t f = 0; f < nf * D; ++f) field_moments[f] = detail::combine_lanes(field_part + f * L);
     return out;
   }
   const Vector<double, D> mean_slope = s1 / s0;
   const double slope_size = mean_slope.norm();
-  for (std::int64_t k = 0; k < n; ++k) {
-    const double* r = pairs[k];
-    Vector<double, D> e, g;
-    for (int a = 0; a < D; ++a) {
-      e[a] = (r[a] - anchor[a]) - offset[a];
-      g[a] = r[D + 1 + a];
+  alignas(64) double G[D][D][L] = {}, size[L] = {}, weight[L], wk[L], gk[D][L], e2[L], g2[L];
+  for (std::int64_t k0 = 0; k0 < n; k0 += L) {
+    centred(k0);
+    SPHCORE_CORRECTION_SIMD
+    for (int l = 0; l < L; ++l) {
+      const std::int64_t k = k0 + l;
+      const double Vk = V[k], w_k = w[k];
+      weight[l] = k < n ? Vk : 0.0;
+      wk[l] = k < n ? w_k : 0.0;
+      e2[l] = g2[l] = 0;
     }
-    const double w = r[D], V = r[2 * D + 1];
-    const Vector<double, D> shepard_slope = (g - w * mean_slope) / s0;  // grad W~_j
-    out.bonet_lok.noalias() += V * (shepard_slope * e.transpose());
-    out.bonet_lok_size += V * (g.norm() + w * slope_size) / s0 * e.norm();
+    for (int a = 0; a < D; ++a) {
+      const double* const ga = g[a] + k0;
+      SPHCORE_CORRECTION_SIMD
+      for (int l = 0; l < L; ++l) {
+        const double gal = ga[l];
+        gk[a][l] = k0 + l < n ? gal : 0.0;
+        e2[l] += e[a][l] * e[a][l];
+        g2[l] += gk[a][l] * gk[a][l];
+      }
+    }
+    SPHCORE_CORRECTION_SIMD
+    for (int l = 0; l < L; ++l) size[l] += weight[l] * (std::sqrt(g2[l]) + wk[l] * slope_size) / s0 * std::sqrt(e2[l]);
+    for (int a = 0; a < D; ++a)
+      for (int b = 0; b < D; ++b) {
+        double* const Gab = G[a][b];
+        SPHCORE_CORRECTION_SIMD
+        for (int l = 0; l < L; ++l) {
+          const double shepard_slope = (gk[a][l] - wk[l] * mean_slope[a]) / s0;  // grad W~_j
+          Gab[l] += weight[l] * (shepard_slope * e[b][l]);
+        }
+      }
   }
+  for (int a = 0; a < D; ++a)
+    for (int b = 0; b < D; ++b) out.bonet_lok(a, b) = detail::combine_lanes(G[a][b]);
+  out.bonet_lok_size = detail::combine_lanes(size);
   return out;
 }
 

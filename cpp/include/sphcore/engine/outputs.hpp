@@ -43,7 +43,8 @@ void finish(const Job<D>& job, Index i, const Accumulator<D>& acc) {
     // Fewer than D + 1 particles in the support: both correction matrices are singular.
     if (!empty && acc.count >= D + 1) {
       const bool linear = req.correction == Correction::linear;
-      const CentredMoments<D> c = centred_moments<D>(acc.pairs, acc.s0, acc.s1, linear, acc.a1);
+      CentredMoments<D> c;  // its lane loops in the call's instruction set
+      lanes::with_lanes(job.simd, [&](auto) { c = centred_moments<D>(acc.pairs, acc.s0, acc.s1, linear, acc.a1); });
       if (linear) {
         const double spread = c.covariance.trace();
         const Eigen::Matrix<double, D, D> unit = c.covariance / spread;  // trace 1

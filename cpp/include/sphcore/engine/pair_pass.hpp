@@ -362,17 +362,18 @@ SPHCORE_ALWAYS_INLINE void block_moments(const Kernel& kernel, const PairBlock<D
       L::storeu(ag, L::fmadd(Af, g[a], L::loadu(ag)));
     }
   }
-  if (acc.record) {
-    for (int l = 0; l < b.n; ++l) {
-      if (!(in[l] > 0)) continue;
-      Vector<double, D> dx, gl;
-      for (int a = 0; a < D; ++a) {
-        dx[a] = -b.dx[a][l];
-        gl[a] = slope[l] * b.dx[a][l];
-      }
-      double* recorded = acc.pairs.add(dx, w[l], gl, b.weight[l]);
-      for (Index f = 0; f < nf; ++f) recorded[f] = b.fields[f * lanes::kWidth + l];
-    }
+  if (acc.record) {  // the pairs inside the support, compressed into the records' columns
+    lanes::Mask inside = 0;
+    for (int l = 0; l < b.n; ++l) inside |= (in[l] > 0 ? 1u : 0u) << l;
+    PairRecords<D>& r = acc.pairs;
+    const Index k = r.size();  // the columns have room for a lane group past it
+    for (int a = 0; a < D; ++a) L::compress_store(r.column(a) + k, inside, L::sub(L::set1(0.0), L::loadu(b.dx[a])));
+    L::compress_store(r.column(D) + k, inside, wv);
+    for (int a = 0; a < D; ++a) L::compress_store(r.column(D + 1 + a) + k, inside, g[a]);
+    L::compress_store(r.column(2 * D + 1) + k, inside, weight);
+    for (Index f = 0; f < nf; ++f)
+      L::compress_store(r.column(2 * D + 2 + f) + k, inside, L::loadu(b.fields.data() + f * lanes::kWidth));
+    r.added(lanes::count(inside));
   }
 }
 
