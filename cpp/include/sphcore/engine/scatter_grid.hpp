@@ -141,15 +141,11 @@ SPHCORE_ALWAYS_INLINE void scatter_row(const ScatterGrid<D, Real>& g, const Kern
         }
         continue;
       }
-      if (nf == 1) {
-        const Real A = p.weighted[0];
-        for (int l = 0; l < left; ++l) values[at + l] += A * w[l];
-      } else {
-        for (int l = 0; l < left; ++l) {
-          if (w[l] == 0) continue;
-          Real* out = values + (at + l) * nf;
-          for (Index f = 0; f < nf; ++f) out[f] += p.weighted[f] * w[l];
-        }
+      // Several fields (one field always runs padded): point by point.
+      for (int l = 0; l < left; ++l) {
+        if (w[l] == 0) continue;
+        Real* out = values + (at + l) * nf;
+        for (Index f = 0; f < nf; ++f) out[f] += p.weighted[f] * w[l];
       }
       if (sums)
         for (int l = 0; l < left; ++l) sums[at + l] += p.weight * w[l];
