@@ -112,6 +112,28 @@ TEST_SUITE("lanes") {
     }
   }
 
+  TEST_CASE("compression stores the selected lanes in order, and only whole lanes after them") {
+    const std::array<double, lanes::kWidth> a{1.5, -2.25, 3.125, 4e-300, -5e300, 6.0, 7.75, -8.5};
+    for (Simd s : available_sets())
+      lanes::with_lanes(s, [&](auto tag) {
+        using L = decltype(tag);
+        const auto x = L::loadu(a.data());
+        for (unsigned m = 0; m < 256; ++m) {
+          double out[lanes::kWidth] = {};  // lanes not stored stay zero
+          const int k = L::compress_store(out, lanes::Mask(m), x);
+          REQUIRE(k == lanes::count(lanes::Mask(m)));
+          int j = 0;
+          for (int l = 0; l < lanes::kWidth; ++l)
+            if ((m >> l) & 1u) CHECK(out[j++] == a[static_cast<std::size_t>(l)]);
+          for (int l = k; l < lanes::kWidth; ++l) {  // not stored, or one of the input's lanes
+            bool whole = out[l] == 0.0;
+            for (double v : a) whole = whole || out[l] == v;
+            CHECK_MESSAGE(whole, "set ", int(s), ", mask ", m, ", lane ", l, ": ", out[l]);
+          }
+        }
+      });
+  }
+
   TEST_CASE("fused multiply-adds and q from r^2 agree with the portable ones to a few units in the last place") {
     std::mt19937_64 rng(9);
     std::uniform_real_distribution<double> u(0.0, 3.0);

@@ -45,13 +45,6 @@
 #include "sphcore/pairs/lanes.hpp"
 #include "sphcore/types.hpp"
 
-// The lane-wise loops below vectorise (under OpenMP's simd, where available).
-#if defined(_OPENMP)
-#define SPHCORE_CORRECTION_SIMD _Pragma("omp simd")
-#else
-#define SPHCORE_CORRECTION_SIMD
-#endif
-
 namespace sphcore {
 
 /// Singular values of a small square matrix by one-sided Jacobi rotations (Hestenes), which
@@ -184,7 +177,11 @@ class PairRecords {
  public:
   static constexpr std::int64_t kSlack = 8;
   void start(std::int64_t fields) {
-    columns_ = 2 * D + 2 + fields;
+    const std::int64_t columns = 2 * D + 2 + fields;
+    if (columns != columns_) {  // no pairs to keep: the storage is cut into the new columns
+      columns_ = columns;
+      capacity_ = std::int64_t(data_.size()) / columns_;
+    }
     size_ = 0;
     heaviest_ = 0;
     heaviest_weight_ = -1;
@@ -193,11 +190,12 @@ class PairRecords {
   /// Room for `more` pairs (and kSlack rows) after the current ones.
   void reserve(std::int64_t more) {
     const std::int64_t need = size_ + more + kSlack;
-    if (need <= capacity_ && std::int64_t(data_.size()) >= columns_ * capacity_) return;
+    if (need <= capacity_) return;
     const std::int64_t capacity = std::max<std::int64_t>(need, 2 * capacity_);
     std::vector<double> grown(static_cast<std::size_t>(columns_ * capacity));
-    for (std::int64_t c = 0; c < columns_ && capacity_ > 0; ++c)
-      std::copy(data_.begin() + c * capacity_, data_.begin() + c * capacity_ + size_, grown.begin() + c * capacity);
+    if (size_ > 0)
+      for (std::int64_t c = 0; c < columns_; ++c)
+        std::copy(data_.data() + c * capacity_, data_.data() + c * capacity_ + size_, grown.data() + c * capacity);
     data_.swap(grown);
     capacity_ = capacity;
   }
@@ -274,7 +272,7 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
   alignas(64) double part[D][L] = {};  // sum V W (d - anchor)
   for (std::int64_t k0 = 0; k0 < n; k0 += L) {
     for (int a = 0; a < D; ++a) {
-      SPHCORE_CORRECTION_SIMD
+      SPHCORE_OMP_SIMD
       for (int l = 0; l < L; ++l) {
         const std::int64_t k = k0 + l;
         const double term = V[k] * w[k] * (d[a][k] - anchor[a]);
@@ -289,7 +287,7 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
   // e_j = (d_j - anchor) - offset of the lane group from k0 (zero past the last pair).
   auto centred = [&](std::int64_t k0) {
     for (int a = 0; a < D; ++a) {
-      SPHCORE_CORRECTION_SIMD
+      SPHCORE_OMP_SIMD
       for (int l = 0; l < L; ++l) {
         const std::int64_t k = k0 + l;
         const double centred_k = (d[a][k] - anchor[a]) - offset[a];
@@ -306,7 +304,7 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
     double* const field_part = nf > 4 ? more.data() : fixed;
     for (std::int64_t k0 = 0; k0 < n; k0 += L) {
       centred(k0);
-      SPHCORE_CORRECTION_SIMD
+      SPHCORE_OMP_SIMD
       for (int l = 0; l < L; ++l) {
         const std::int64_t k = k0 + l;
         const double vw_k = V[k] * w[k] / s0, scale_k = w[k] / s0;
@@ -316,20 +314,20 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
       for (int a = 0, u = 0; a < D; ++a)
         for (int b = a; b < D; ++b, ++u) {
           double* const up = upper[u];
-          SPHCORE_CORRECTION_SIMD
+          SPHCORE_OMP_SIMD
           for (int l = 0; l < L; ++l) up[l] += vw[l] * (e[a][l] * e[b][l]);
         }
       for (std::int64_t f = 0; f < nf; ++f) {
         const double* const VA = pairs.column(2 * D + 2 + f) + k0;
         alignas(64) double scaled[L];
-        SPHCORE_CORRECTION_SIMD
+        SPHCORE_OMP_SIMD
         for (int l = 0; l < L; ++l) {
           const double product = VA[l] * scale[l];
           scaled[l] = k0 + l < n ? product : 0.0;
         }
         for (int a = 0; a < D; ++a) {
           double* const fp = field_part + (f * D + a) * L;
-          SPHCORE_CORRECTION_SIMD
+          SPHCORE_OMP_SIMD
           for (int l = 0; l < L; ++l) fp[l] += scaled[l] * e[a][l];
         }
       }
@@ -344,7 +342,7 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
   alignas(64) double G[D][D][L] = {}, size[L] = {}, weight[L], wk[L], gk[D][L], e2[L], g2[L];
   for (std::int64_t k0 = 0; k0 < n; k0 += L) {
     centred(k0);
-    SPHCORE_CORRECTION_SIMD
+    SPHCORE_OMP_SIMD
     for (int l = 0; l < L; ++l) {
       const std::int64_t k = k0 + l;
       const double Vk = V[k], w_k = w[k];
@@ -354,7 +352,7 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
     }
     for (int a = 0; a < D; ++a) {
       const double* const ga = g[a] + k0;
-      SPHCORE_CORRECTION_SIMD
+      SPHCORE_OMP_SIMD
       for (int l = 0; l < L; ++l) {
         const double gal = ga[l];
         gk[a][l] = k0 + l < n ? gal : 0.0;
@@ -362,12 +360,12 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
         g2[l] += gk[a][l] * gk[a][l];
       }
     }
-    SPHCORE_CORRECTION_SIMD
+    SPHCORE_OMP_SIMD
     for (int l = 0; l < L; ++l) size[l] += weight[l] * (std::sqrt(g2[l]) + wk[l] * slope_size) / s0 * std::sqrt(e2[l]);
     for (int a = 0; a < D; ++a)
       for (int b = 0; b < D; ++b) {
         double* const Gab = G[a][b];
-        SPHCORE_CORRECTION_SIMD
+        SPHCORE_OMP_SIMD
         for (int l = 0; l < L; ++l) {
           const double shepard_slope = (gk[a][l] - wk[l] * mean_slope[a]) / s0;  // grad W~_j
           Gab[l] += weight[l] * (shepard_slope * e[b][l]);

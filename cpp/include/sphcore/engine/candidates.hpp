@@ -146,9 +146,12 @@ template <int D>
 struct MomentLanes {
   std::vector<double> sums;
   Index nf = 0;
+  // Zeroes the sums of the fields after the first: MomentSums::store writes the others.
   void start(Index fields) {
     nf = fields;
-    sums.assign(static_cast<std::size_t>((2 + D + nf * (1 + D)) * lanes::kWidth), 0.0);
+    const Index end = (2 + D + std::max<Index>(nf, 1) * (1 + D)) * lanes::kWidth;
+    if (Index(sums.size()) < end) sums.resize(static_cast<std::size_t>(end));
+    if (nf > 1) std::fill(a0(1), sums.data() + end, 0.0);
   }
   double* count() { return sums.data(); }
   double* s0() { return sums.data() + lanes::kWidth; }

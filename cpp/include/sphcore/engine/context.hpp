@@ -22,19 +22,15 @@
 
 // SPHCORE_OMP(...) is `#pragma omp ...` with OpenMP and nothing without (no unknown-pragma
 // warnings); SPHCORE_OMP_FOR(...) and SPHCORE_OMP_PARALLEL_FOR(...) are `omp for ...` and `omp
-// parallel for ...`; SPHCORE_OMP_SIMD is `#pragma omp simd`, which lets the compiler vectorise a
-// loop of lane-wise updates.
+// parallel for ...` (SPHCORE_OMP_SIMD, `omp simd`, is defined with the lanes).
 #ifdef _OPENMP
-#define SPHCORE_PRAGMA(x) _Pragma(#x)
 #define SPHCORE_OMP(...) SPHCORE_PRAGMA(omp __VA_ARGS__)
 #define SPHCORE_OMP_FOR(...) SPHCORE_PRAGMA(omp for __VA_ARGS__)
 #define SPHCORE_OMP_PARALLEL_FOR(...) SPHCORE_PRAGMA(omp parallel for __VA_ARGS__)
-#define SPHCORE_OMP_SIMD SPHCORE_PRAGMA(omp simd)
 #else
 #define SPHCORE_OMP(...)
 #define SPHCORE_OMP_FOR(...)
 #define SPHCORE_OMP_PARALLEL_FOR(...)
-#define SPHCORE_OMP_SIMD
 #endif
 
 namespace sphcore {

@@ -136,16 +136,37 @@ struct ScatterSource {
   const double* weighted;  // F values
 };
 
+// The terms of the pair of query u with the particle image p: the offset dx = y_u - x_j, the
+// kernel w, the slope (with Moments::full) dW/dr / r, zero at r = 0, and whether the pair is
+// counted in the support; w and slope are zero outside the image's reach. Returns the pair is
+// within reach.
+template <Moments Mo, int D, class Kernel>
+SPHCORE_ALWAYS_INLINE bool scatter_pair(const Kernel& kernel, const double* const (&x)[D], Index u,
+                                        const ScatterSource<D>& p, double (&dx)[D], double& w, double& slope,
+                                        double& counted) {
+  constexpr double R = double(Kernel::radius());
+  double r2 = 0;
+  for (int a = 0; a < D; ++a) {
+    dx[a] = x[a][u] - p.position[a];
+    r2 += dx[a] * dx[a];
+  }
+  const double r = std::sqrt(r2), q = r * p.inverse_h;
+  const bool inside = r2 <= p.reach2;
+  w = inside ? p.norm * pair_kernel<D>(kernel, q) : 0.0;
+  counted = inside && q <= R ? 1.0 : 0.0;
+  if constexpr (Mo == Moments::full)
+    slope = inside && r > 0 ? p.norm * p.inverse_h * kernel.template df<D>(q) / r : 0.0;
+  return inside;
+}
+
 // The pairs of the particle image p with the sorted queries [b, e): those inside its support add
-// to the queries' sums (with Moments::full, the gradients' too: grad_y W = dW/dr (y - x_j) / r,
-// zero at r = 0).
+// to the queries' sums (with Moments::full, the gradients' too: grad_y W = slope (y - x_j)).
+// One field runs in a loop the compiler vectorises; more fields skip the pairs out of reach.
 template <Moments Mo, int D, class Kernel>
 void add_pairs(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<D>& p, Index nf, Index b, Index e,
                PointSums& sums) {
-  constexpr double R = double(Kernel::radius());
   constexpr bool full = Mo == Moments::full;
-  const double inverse_h = p.inverse_h, reach2 = p.reach2, norm = p.norm, V = p.weight, A = p.weighted[0];
-  const double slope_norm = norm * inverse_h;
+  const double V = p.weight, A = p.weighted[0];
   double* const count = sums.count.data();
   double* const s0 = sums.s0.data();
   double* const a0 = sums.a0.data();
@@ -157,46 +178,30 @@ void add_pairs(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<
   if (nf == 1) {
     SPHCORE_OMP_SIMD
     for (Index u = b; u < e; ++u) {
-      double dx[D], r2 = 0;
-      for (int a = 0; a < D; ++a) {
-        dx[a] = x[a][u] - p.position[a];
-        r2 += dx[a] * dx[a];
-      }
-      const double r = std::sqrt(r2), q = r * inverse_h;
-      const bool inside = r2 <= reach2;
-      const double w = inside ? norm * pair_kernel<D>(kernel, q) : 0.0;
-      count[u] += inside && q <= R ? 1.0 : 0.0;
+      double dx[D], w, slope = 0, counted;
+      scatter_pair<Mo>(kernel, x, u, p, dx, w, slope, counted);
+      count[u] += counted;
       s0[u] += V * w;
       a0[u] += A * w;
-      if constexpr (full) {
-        const double slope = inside && r > 0 ? slope_norm * kernel.template df<D>(q) / r : 0.0;
+      if constexpr (full)
         for (int a = 0; a < D; ++a) {
           s1[a * m + u] += V * (slope * dx[a]);
           ag[a * m + u] += A * (slope * dx[a]);
         }
-      }
     }
-  } else {
-    for (Index u = b; u < e; ++u) {
-      double dx[D], r2 = 0;
+    return;
+  }
+  for (Index u = b; u < e; ++u) {
+    double dx[D], w, slope = 0, counted;
+    if (!scatter_pair<Mo>(kernel, x, u, p, dx, w, slope, counted)) continue;
+    count[u] += counted;
+    s0[u] += V * w;
+    for (Index f = 0; f < nf; ++f) a0[u * nf + f] += p.weighted[f] * w;
+    if constexpr (full)
       for (int a = 0; a < D; ++a) {
-        dx[a] = x[a][u] - p.position[a];
-        r2 += dx[a] * dx[a];
+        s1[a * m + u] += V * (slope * dx[a]);
+        for (Index f = 0; f < nf; ++f) ag[(f * D + a) * m + u] += p.weighted[f] * (slope * dx[a]);
       }
-      if (!(r2 <= reach2)) continue;
-      const double r = std::sqrt(r2), q = r * inverse_h;
-      const double w = norm * pair_kernel<D>(kernel, q);
-      count[u] += q <= R ? 1.0 : 0.0;
-      s0[u] += V * w;
-      for (Index f = 0; f < nf; ++f) a0[u * nf + f] += p.weighted[f] * w;
-      if constexpr (full) {
-        const double slope = r > 0 ? slope_norm * kernel.template df<D>(q) / r : 0.0;
-        for (int a = 0; a < D; ++a) {
-          s1[a * m + u] += V * (slope * dx[a]);
-          for (Index f = 0; f < nf; ++f) ag[(f * D + a) * m + u] += p.weighted[f] * (slope * dx[a]);
-        }
-      }
-    }
   }
 }
 

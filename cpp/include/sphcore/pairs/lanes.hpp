@@ -38,6 +38,14 @@
 #define SPHCORE_TARGET_AVX2 __attribute__((target("avx2,fma"), optimize("fp-contract=off")))
 #define SPHCORE_TARGET_AVX512 __attribute__((target("avx512f"), optimize("fp-contract=off")))
 #endif
+// SPHCORE_OMP_SIMD is `#pragma omp simd` with OpenMP (nothing without), which lets the compiler
+// vectorise a loop of lane-wise updates; SPHCORE_PRAGMA(x) is `#pragma x`.
+#define SPHCORE_PRAGMA(x) _Pragma(#x)
+#ifdef _OPENMP
+#define SPHCORE_OMP_SIMD SPHCORE_PRAGMA(omp simd)
+#else
+#define SPHCORE_OMP_SIMD
+#endif
 #if defined(__GNUC__)
 #define SPHCORE_ALWAYS_INLINE inline __attribute__((always_inline))
 #else
@@ -237,18 +245,21 @@ struct Portable {
 #pragma GCC diagnostic ignored "-Wpsabi"  // vector arguments of functions that are always inlined
 
 namespace avx2_detail {
-// For a 4-bit mask, the 32-bit lane permutation that moves the selected 64-bit lanes to the front.
+// For a 4-bit mask, the 32-bit lane permutation that moves the selected 64-bit lanes to the front,
+// in order, and the others after them: the lanes stored past the selected ones are whole lanes of
+// the input (as in the portable lanes), never halves of two.
 struct CompressTable {
   alignas(32) std::int32_t index[16][8];
   constexpr CompressTable() : index{} {
     for (int m = 0; m < 16; ++m) {
       int k = 0;
-      for (int l = 0; l < 4; ++l)
-        if ((m >> l) & 1) {
-          index[m][2 * k] = 2 * l;
-          index[m][2 * k + 1] = 2 * l + 1;
-          ++k;
-        }
+      for (int pass = 0; pass < 2; ++pass)
+        for (int l = 0; l < 4; ++l)
+          if (((m >> l) & 1) == (pass == 0 ? 1 : 0)) {
+            index[m][2 * k] = 2 * l;
+            index[m][2 * k + 1] = 2 * l + 1;
+            ++k;
+          }
     }
   }
 };
