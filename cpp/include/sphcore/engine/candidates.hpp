@@ -130,13 +130,30 @@ struct LevelCopy {
 // V_j A_j of every field (field f at fields[f * lanes::kWidth + l]). Lanes from n on are zero.
 template <int D>
 struct PairBlock {
-  alignas(64) double dx[D][lanes::kWidth];
-  alignas(64) double r2[lanes::kWidth], inverse_h[lanes::kWidth], norm[lanes::kWidth], weight[lanes::kWidth];
-  std::vector<double> fields;
+  // Room for two lane groups: a compaction that fills the first group spills into the second.
+  static constexpr int kRoom = 2 * lanes::kWidth;
+  alignas(64) double dx[D][kRoom];
+  alignas(64) double r2[kRoom], inverse_h[kRoom], norm[kRoom], weight[kRoom];
+  std::vector<double> fields;  // field f's lanes from field(f)
   int n = 0;
   void start(Index nf) {
-    if (Index(fields.size()) < nf * lanes::kWidth) fields.resize(static_cast<std::size_t>(nf * lanes::kWidth));
+    if (Index(fields.size()) < nf * kRoom) fields.resize(static_cast<std::size_t>(nf * kRoom));
     n = 0;
+  }
+  double* field(Index f) { return fields.data() + f * kRoom; }
+  const double* field(Index f) const { return fields.data() + f * kRoom; }
+  /// Moves the pairs from lane kWidth on (the spill) to the front.
+  void shift(Index nf) {
+    const int k = n - lanes::kWidth;
+    for (int l = 0; l < k; ++l) {
+      for (int a = 0; a < D; ++a) dx[a][l] = dx[a][lanes::kWidth + l];
+      r2[l] = r2[lanes::kWidth + l];
+      inverse_h[l] = inverse_h[lanes::kWidth + l];
+      norm[l] = norm[lanes::kWidth + l];
+      weight[l] = weight[lanes::kWidth + l];
+      for (Index f = 0; f < nf; ++f) field(f)[l] = field(f)[lanes::kWidth + l];
+    }
+    n = k;
   }
 };
 

@@ -271,11 +271,10 @@ void moments_from_pairs(const Kernel& kernel, const Job<D>& job, const Vector<do
       for (int a = 0; a < D; ++a) L::storeu(b.dx[a], L::sub(L::set1(y[a]), L::load_n(px[a] + u, left)));
       L::storeu(b.r2, L::load_n(r2s + u, left));
       L::storeu(b.weight, L::load_n(pw + u, left));
-      L::storeu(b.fields.data(), L::load_n(pa + u, left));
+      L::storeu(b.field(0), L::load_n(pa + u, left));
       b.n = int(std::min<Index>(left, lanes::kWidth));
       for (Index f = 1; f < nf; ++f)
-        for (int l = 0; l < lanes::kWidth; ++l)
-          b.fields[f * lanes::kWidth + l] = l < b.n ? job.weighted[slot[u + l] * nf + f] : 0.0;
+        for (int l = 0; l < lanes::kWidth; ++l) b.field(f)[l] = l < b.n ? job.weighted[slot[u + l] * nf + f] : 0.0;
       block_moments(kernel, b, nf, sums, cand.moments, acc);
     }
     b.n = 0;

@@ -23,17 +23,34 @@ SPHCORE_ALWAYS_INLINE void flush_block(const Kernel& kernel, const Job<D>& job, 
   for (int l = b.n; l < lanes::kWidth; ++l) {
     for (int a = 0; a < D; ++a) b.dx[a][l] = 0;
     b.r2[l] = b.inverse_h[l] = b.norm[l] = b.weight[l] = 0;
-    for (Index f = 0; f < nf; ++f) b.fields[f * lanes::kWidth + l] = 0;
+    for (Index f = 0; f < nf; ++f) b.field(f)[l] = 0;
   }
   block_moments(kernel, b, nf, sums, cand.moments, acc);
   b.n = 0;
 }
 
-// The moments of the pairs of y with one level's copied candidates.
+// block_moments on the block's first lane group once the block holds one; the pairs spilled
+// past it move to the front.
+template <class L, int D, class Kernel>
+SPHCORE_ALWAYS_INLINE void drain_block(const Kernel& kernel, const Job<D>& job, Candidates<D>& cand,
+                                       MomentSums<L, D>& sums, Accumulator<D>& acc) {
+  PairBlock<D>& b = cand.block;
+  if (b.n < lanes::kWidth) return;
+  const int total = b.n;
+  b.n = lanes::kWidth;
+  block_moments(kernel, b, job.nf, sums, cand.moments, acc);
+  b.n = total;
+  b.shift(job.nf);
+}
+
+// The moments of the pairs of y with one level's copied candidates. With the query's h or each
+// particle's, the candidates are tested eight at a time and those inside the support compressed
+// into the block, in order; the symmetric mean h tests them one by one.
 template <class L, SmoothingMode Mode, int D, class Kernel>
 SPHCORE_ALWAYS_INLINE void full_moments(const Kernel& kernel, const Job<D>& job, const Vector<double, D>& y, double hq,
                                         const LevelCopy<D>& c, MomentSums<L, D>& sums, Accumulator<D>& acc,
                                         Candidates<D>& cand) {
+  using V = typename L::V;
   constexpr double R = double(Kernel::radius());
   const Index nf = job.nf;
   const double sigma = kernel.sigma(D);
@@ -49,7 +66,47 @@ SPHCORE_ALWAYS_INLINE void full_moments(const Kernel& kernel, const Job<D>& job,
   for (int a = 0; a < D; ++a) X[a] = c.x[a].data();
   const double* weight = c.weight.data();
   const double* weighted = c.weighted.data();
+  PairBlock<D>& b = cand.block;
 
+  if (Mode == SmoothingMode::query || !symmetric) {
+    V yv[D];
+    for (int a = 0; a < D; ++a) yv[a] = L::set1(y[a]);
+    const V bound = L::set1(cut2), query_ih = L::set1(query_inverse_h), query_nv = L::set1(query_norm);
+    for (Index t = 0; t < n; t += lanes::kWidth) {
+      const Index left = n - t;
+      // |y - x|^2 summed axis by axis, as in the scalar loop below.
+      V d[D], r2;
+      d[0] = L::sub(yv[0], L::load_n(X[0] + t, left));
+      r2 = L::mul(d[0], d[0]);
+      for (int a = 1; a < D; ++a) {
+        d[a] = L::sub(yv[a], L::load_n(X[a] + t, left));
+        r2 = L::add(r2, L::mul(d[a], d[a]));
+      }
+      const lanes::Mask live = lanes::live(left);
+      lanes::Mask in;
+      if constexpr (Mode == SmoothingMode::query)
+        in = L::le(r2, bound, live);
+      else
+        in = L::le(r2, L::load_n(c.reach2.data() + t, left), live);
+      if (!in) continue;
+      const int k = b.n;
+      for (int a = 0; a < D; ++a) L::compress_store(b.dx[a] + k, in, d[a]);
+      L::compress_store(b.r2 + k, in, r2);
+      if constexpr (Mode == SmoothingMode::query) {
+        L::storeu(b.inverse_h + k, query_ih);
+        L::storeu(b.norm + k, query_nv);
+      } else {
+        L::compress_store(b.inverse_h + k, in, L::load_n(c.inverse_h.data() + t, left));
+        L::compress_store(b.norm + k, in, L::load_n(c.norm.data() + t, left));
+      }
+      L::compress_store(b.weight + k, in, L::load_n(weight + t, left));
+      for (Index f = 0; f < nf; ++f)
+        L::compress_store(b.field(f) + k, in, L::load_n(weighted + f * capacity + t, left));
+      b.n = k + lanes::count(in);
+      drain_block(kernel, job, cand, sums, acc);
+    }
+    return;
+  }
   for (Index t = 0; t < n; ++t) {
     Vector<double, D> dx;
     double r2 = 0;
@@ -57,30 +114,16 @@ SPHCORE_ALWAYS_INLINE void full_moments(const Kernel& kernel, const Job<D>& job,
       dx[a] = y[a] - X[a][t];
       r2 += dx[a] * dx[a];
     }
-    double inverse_h, norm;
-    if constexpr (Mode == SmoothingMode::query) {
-      if (r2 > cut2) continue;
-      inverse_h = query_inverse_h;
-      norm = query_norm;
-    } else if (!symmetric) {
-      if (r2 > c.reach2[t]) continue;
-      inverse_h = c.inverse_h[t];
-      norm = c.norm[t];
-    } else {
-      const double hij = 0.5 * (hq + c.h[t]);
-      const double reach = R * hij;
-      if (r2 > reach * reach * (1 + 1e-12)) continue;
-      inverse_h = 1.0 / hij;
-      norm = sigma * inverse_power<D>(hij);
-    }
-    PairBlock<D>& b = cand.block;
+    const double hij = 0.5 * (hq + c.h[t]);
+    const double reach = R * hij;
+    if (r2 > reach * reach * (1 + 1e-12)) continue;
     const int l = b.n++;
     for (int a = 0; a < D; ++a) b.dx[a][l] = dx[a];
     b.r2[l] = r2;
-    b.inverse_h[l] = inverse_h;
-    b.norm[l] = norm;
+    b.inverse_h[l] = 1.0 / hij;
+    b.norm[l] = sigma * inverse_power<D>(hij);
     b.weight[l] = weight[t];
-    for (Index f = 0; f < nf; ++f) b.fields[f * lanes::kWidth + l] = weighted[f * capacity + t];
+    for (Index f = 0; f < nf; ++f) b.field(f)[l] = weighted[f * capacity + t];
     if (b.n == lanes::kWidth) flush_block(kernel, job, cand, sums, acc);
   }
 }

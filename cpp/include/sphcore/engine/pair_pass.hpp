@@ -343,7 +343,7 @@ SPHCORE_ALWAYS_INLINE void block_moments(const Kernel& kernel, const PairBlock<D
     slope[l] = inside && r > 0 ? b.norm[l] * b.inverse_h[l] * df / r : 0.0;
     in[l] = inside ? 1.0 : 0.0;
   }
-  const V wv = L::loadu(w), sv = L::loadu(slope), weight = L::loadu(b.weight), A = L::loadu(b.fields.data());
+  const V wv = L::loadu(w), sv = L::loadu(slope), weight = L::loadu(b.weight), A = L::loadu(b.field(0));
   sums.count = L::add(sums.count, L::loadu(in));
   sums.s0 = L::fmadd(weight, wv, sums.s0);
   sums.a0 = L::fmadd(A, wv, sums.a0);
@@ -354,7 +354,7 @@ SPHCORE_ALWAYS_INLINE void block_moments(const Kernel& kernel, const PairBlock<D
     sums.ag[a] = L::fmadd(A, g[a], sums.ag[a]);
   }
   for (Index f = 1; f < nf; ++f) {
-    const V Af = L::loadu(b.fields.data() + f * lanes::kWidth);
+    const V Af = L::loadu(b.field(f));
     double* const a0 = m.a0(f);
     L::storeu(a0, L::fmadd(Af, wv, L::loadu(a0)));
     for (int a = 0; a < D; ++a) {
@@ -371,8 +371,7 @@ SPHCORE_ALWAYS_INLINE void block_moments(const Kernel& kernel, const PairBlock<D
     L::compress_store(r.column(D) + k, inside, wv);
     for (int a = 0; a < D; ++a) L::compress_store(r.column(D + 1 + a) + k, inside, g[a]);
     L::compress_store(r.column(2 * D + 1) + k, inside, weight);
-    for (Index f = 0; f < nf; ++f)
-      L::compress_store(r.column(2 * D + 2 + f) + k, inside, L::loadu(b.fields.data() + f * lanes::kWidth));
+    for (Index f = 0; f < nf; ++f) L::compress_store(r.column(2 * D + 2 + f) + k, inside, L::loadu(b.field(f)));
     r.added(lanes::count(inside));
   }
 }
