@@ -68,3 +68,32 @@ def test_to_grid_scatter_identical_for_any_workers(problem):
     ]
     for other in grids[1:]:
         np.testing.assert_array_equal(other, grids[0])
+
+
+@pytest.fixture(scope="module")
+def clustered():
+    """A dense core in a uniform background, h from the local spacing: several levels of h."""
+    rng = np.random.default_rng(7)
+    core = np.clip(rng.normal(0.5, 0.06, (5000, 3)), 0.0, 0.999)
+    x = np.concatenate([core, rng.uniform(0.0, 1.0, (1500, 3))])
+    r = np.linalg.norm(x - 0.5, axis=1)
+    h = 0.01 + 0.08 * r  # 0.01 .. 0.08: four levels
+    f = np.sin(2 * np.pi * x[:, 0]) + x[:, 1] * x[:, 2]
+    return x, h, f, np.full(len(x), 1.0 / len(x))
+
+
+@pytest.mark.parametrize("box", [None, 1.0])
+def test_neighbour_structure_built_on_any_workers_gives_identical_results(clustered, box):
+    x, h, f, v = clustered
+    at = np.random.default_rng(3).uniform(0.0, 1.0, (3000, 3))
+    built = [sphcore.Interpolator(x, h, box=box, workers=w) for w in (1, 2, -1)]
+    assert built[0]._engine is not built[1]._engine
+    for call in (
+        lambda ip: ip.interpolate(f, at, volumes=v, workers=1),
+        lambda ip: ip.gradient(f, at, volumes=v, correction="linear", workers=1),
+        lambda ip: ip.to_grid(f, [(0.0, 1.0)] * 3, (12, 10, 8), volumes=v, workers=1),
+        lambda ip: ip.density(v, workers=2),
+    ):
+        first = call(built[0])
+        for other in built[1:]:
+            np.testing.assert_array_equal(call(other), first)

@@ -3,6 +3,7 @@
 // and clustered particles, open, periodic and mixed boxes, points and boxes.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <random>
@@ -199,4 +200,38 @@ TEST_CASE("levelled grid: one h, or a spread below a factor of 2, is one level: 
   const sphcore::LevelledGrid<3> empty(none, Eigen::VectorXd(0), 2.0, box, 2.0);
   CHECK(empty.size() == 0);
   CHECK(empty.levels() == 1);
+}
+
+TEST_CASE("cell and levelled grids: the same build on any number of threads") {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (const bool clustered : {false, true}) {
+    const Points3 x = particles(20000, clustered, {1, 0, 0}, rng);
+    sphcore::PeriodicBox<3> box;
+    box.length = {1, 0, 0};
+    Eigen::VectorXd h(x.rows());
+    for (int i = 0; i < h.size(); ++i) h(i) = 0.05 * std::pow(2.0, -4.0 * u(rng));
+    // Large cells (counted by each thread) and small ones, as many as the cap allows (counted by
+    // one thread even with several: the threads' counts would outgrow the particles' arrays).
+    for (const double cell : {0.2, 0.01}) {
+      const sphcore::CellGrid<3> one(x, cell, box, 4 * x.rows() + 64, true, 1);
+      for (const int threads : {2, 3, 8}) {
+        const sphcore::CellGrid<3> many(x, cell, box, 4 * x.rows() + 64, true, threads);
+        CHECK(many.order() == one.order());
+        for (int a = 0; a < 3; ++a)
+          CHECK(std::equal(one.coordinate(a), one.coordinate(a) + x.rows(), many.coordinate(a)));
+        for (sphcore::Index c = 0; c <= one.cell_count(); ++c) CHECK(many.cell_start(c) == one.cell_start(c));
+      }
+    }
+    const sphcore::LevelledGrid<3> one(x, h, 2.0, box, 2.0, 1);
+    REQUIRE(one.levels() >= 4);
+    for (const int threads : {2, 8}) {
+      const sphcore::LevelledGrid<3> many(x, h, 2.0, box, 2.0, threads);
+      CHECK(many.order() == one.order());
+      REQUIRE(many.levels() == one.levels());
+      for (int l = 0; l <= one.levels(); ++l) CHECK(many.level_begin(l) == one.level_begin(l));
+      for (int a = 0; a < 3; ++a)
+        CHECK(std::equal(one.coordinate(a), one.coordinate(a) + x.rows(), many.coordinate(a)));
+    }
+  }
 }

@@ -33,7 +33,7 @@ void require_rows(const char* what, const py::array& a, py::ssize_t ndim, py::ss
 class PyNeighbourSum {
  public:
   PyNeighbourSum(const DoubleArray& positions, const DoubleArray& h, const PyKernel& kernel, const DoubleArray& box,
-                 double cells_per_support)
+                 double cells_per_support, int threads)
       : kernel_(kernel.kernel) {
     if (positions.ndim() != 2 || positions.shape(1) < 1 || positions.shape(1) > 3)
       throw std::invalid_argument("positions must have shape (N, D) with D in 1..3");
@@ -53,7 +53,7 @@ class PyNeighbourSum {
       sphcore::PeriodicBox<D> periodic;
       for (int a = 0; a < D; ++a) periodic.length[a] = b[a];
       engine_.template emplace<sphcore::NeighbourSum<D>>(PointsMap<D>(p, n_, D), hh, radius, periodic,
-                                                         cells_per_support);
+                                                         cells_per_support, threads);
       return 0;
     });
   }
@@ -196,8 +196,9 @@ void register_interpolate(py::module_& m) {
   py::class_<PyNeighbourSum>(m, "NeighbourSum",
                              "Particles binned once for SPH summation interpolation (private; use "
                              "sphcore.Interpolator).")
-      .def(py::init<const DoubleArray&, const DoubleArray&, const PyKernel&, const DoubleArray&, double>(),
-           py::arg("positions"), py::arg("h"), py::arg("kernel"), py::arg("box"), py::arg("cells_per_support") = 2.0)
+      .def(py::init<const DoubleArray&, const DoubleArray&, const PyKernel&, const DoubleArray&, double, int>(),
+           py::arg("positions"), py::arg("h"), py::arg("kernel"), py::arg("box"), py::arg("cells_per_support") = 2.0,
+           py::arg("threads") = 1)
       .def_property_readonly("dim", &PyNeighbourSum::dim)
       .def_property_readonly("size", &PyNeighbourSum::size)
       .def("evaluate", &PyNeighbourSum::evaluate, py::arg("fields"), py::arg("volumes"), py::arg("at"),

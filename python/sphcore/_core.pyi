@@ -87,6 +87,7 @@ class NeighbourSum:
         kernel: Kernel,
         box: NDArray[np.float64],
         cells_per_support: float = ...,
+        threads: int = ...,
     ) -> None: ...
     @property
     def dim(self) -> int: ...

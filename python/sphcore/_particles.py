@@ -64,6 +64,16 @@ def _exponent(largest: float) -> int:
     return int(np.frexp(largest)[1]) if largest > 0 else 0
 
 
+def _times_power_of_two(array: FloatArray, exponents: Any, out: FloatArray | None = None) -> FloatArray:
+    """array * 2**exponents (broadcast), rounded as np.ldexp rounds: a product where every
+    2**exponent is a normal double (then the product rounds exactly as ldexp does, and runs several
+    times faster), ldexp otherwise."""
+    e = np.asarray(exponents, dtype=np.int64)
+    if e.size and -1022 <= int(e.min()) and int(e.max()) <= 1023:
+        return np.multiply(array, np.ldexp(1.0, e), out=out)
+    return np.ldexp(array, e, out=out)
+
+
 def _read_only(array: FloatArray) -> FloatArray:
     array.flags.writeable = False
     return array
@@ -105,10 +115,14 @@ class BinnedParticles:
         self._shift = round(0.5 * (math.log2(h_min) + math.log2(h_max)))
         self._positions = _read_only(points)
         self._scaled_positions = _read_only(self._scaled("positions", points))
-        self._scaled_h = _read_only(np.ldexp(self._h, -self._shift))
+        self._scaled_h = _read_only(_times_power_of_two(self._h, -self._shift))
         self._scaled_box = np.ldexp(self._box, -self._shift)
         self._engine = _core.NeighbourSum(
-            self._scaled_positions, self._scaled_h, self._kernel._engine_kernel(), self._scaled_box
+            self._scaled_positions,
+            self._scaled_h,
+            self._kernel._engine_kernel(),
+            self._scaled_box,
+            threads=self._workers,
         )
 
     # -- properties ---------------------------------------------------------------------------
@@ -160,7 +174,7 @@ class BinnedParticles:
     def _scaled(self, name: str, points: FloatArray, *, in_place: bool = False) -> FloatArray:
         """Points in units of 2**shift (a new array, or `points` itself when it is a copy of our
         own). The engine wraps query points into the box on periodic axes."""
-        scaled = np.ldexp(points, -self._shift, out=points if in_place else None)
+        scaled = _times_power_of_two(points, -self._shift, out=points if in_place else None)
         if self._shift < 0 and not np.all(np.isfinite(scaled)):  # only growing can overflow
             raise ValueError(
                 f"`{name}` are too large for the smoothing lengths: coordinates over about 1e300 times "
@@ -204,7 +218,7 @@ class BinnedParticles:
                 support = radius * 0.5 * (float(np.max(hq)) + float(np.max(self._h, initial=0.0)))
                 what = "radius * (max(h_query) + max(h)) / 2"
             require_box_fits(self._box, support, what)
-        return np.ascontiguousarray(np.ldexp(hq, -self._shift), dtype=np.float64)
+        return np.ascontiguousarray(_times_power_of_two(hq, -self._shift), dtype=np.float64)
 
     def _volumes(
         self, volumes: ArrayLike | None, masses: ArrayLike | None, densities: ArrayLike | None
@@ -248,8 +262,8 @@ class BinnedParticles:
             [_exponent(float(np.max(np.abs(column), initial=0.0))) for column in fields.T], dtype=np.int64
         )
         volume_exponent = _exponent(float(np.max(volumes, initial=0.0)))
-        scaled_fields = np.ascontiguousarray(np.ldexp(fields, -field_exponents[None, :]))
-        return scaled_fields, np.ldexp(volumes, -volume_exponent), field_exponents, volume_exponent
+        scaled_fields = np.ascontiguousarray(_times_power_of_two(fields, -field_exponents[None, :]))
+        return scaled_fields, _times_power_of_two(volumes, -volume_exponent), field_exponents, volume_exponent
 
     def _run(
         self,
@@ -322,7 +336,7 @@ class BinnedParticles:
             exponent = exponent + volume_exponent - self._shift * self.dim
         if gradient:
             exponent = exponent - self._shift
-        return np.ldexp(sums, exponent, out=sums)
+        return _times_power_of_two(sums, exponent, out=sums)
 
     def _evaluate(
         self,

@@ -76,18 +76,20 @@ class NeighbourSum {
   /// positions #N by D; h: one smoothing length for all (size 1) or one per particle (size N),
   /// finite and > 0 (checked by the caller); support_radius: the kernel's R, used to size cells;
   /// cells_per_support: cells per support radius R h_max (2 visits ~5^D cells per query).
+  /// The build runs on up to `threads` threads; the result does not depend on their number.
   NeighbourSum(PointsRef<double, D> positions, ColumnRef<double> h, double support_radius, const PeriodicBox<D>& box,
-               double cells_per_support = 2.0) {
+               double cells_per_support = 2.0, int threads = 1) {
     const Index n = positions.rows();
     if (h.size() != 1 && h.size() != n)
       throw std::invalid_argument("h must have size 1 or N = " + std::to_string(n) + ", got " +
                                   std::to_string(h.size()));
     constant_h_ = h.size() == 1;
-    search_ = Search(positions, h, support_radius, box, cells_per_support);
+    search_ = Search(positions, h, support_radius, box, cells_per_support, threads);
     if (constant_h_) {
       h_constant_ = h(0);
     } else {
       sorted_h_.resize(static_cast<std::size_t>(n));
+      SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(detail::usable_threads(threads)))
       for (Index s = 0; s < n; ++s) sorted_h_[s] = h(search_.order()[s]);
     }
   }

@@ -1,6 +1,6 @@
-// The engine's shared pieces (namespace detail, not part of the API): the OpenMP pragma macros,
-// the thread count, stopping on request, index helpers, the per-query accumulators and the Job,
-// one evaluation's read-only inputs as every pass sees them.
+// The engine's shared pieces (namespace detail, not part of the API): stopping on request, index
+// helpers, the per-query accumulators and the Job, one evaluation's read-only inputs as every
+// pass sees them (the OpenMP macros and the thread count are in detail/parallel.hpp).
 #pragma once
 
 #include <algorithm>
@@ -10,41 +10,15 @@
 #include <cstddef>
 #include <cstdint>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "sphcore/correction.hpp"
+#include "sphcore/detail/parallel.hpp"
 #include "sphcore/interpolation_request.hpp"
 #include "sphcore/pairs/lanes.hpp"
 #include "sphcore/search/levelled_grid.hpp"
 #include "sphcore/types.hpp"
 
-// SPHCORE_OMP(...) is `#pragma omp ...` with OpenMP and nothing without (no unknown-pragma
-// warnings); SPHCORE_OMP_FOR(...) and SPHCORE_OMP_PARALLEL_FOR(...) are `omp for ...` and `omp
-// parallel for ...` (SPHCORE_OMP_SIMD, `omp simd`, is defined with the lanes).
-#ifdef _OPENMP
-#define SPHCORE_OMP(...) SPHCORE_PRAGMA(omp __VA_ARGS__)
-#define SPHCORE_OMP_FOR(...) SPHCORE_PRAGMA(omp for __VA_ARGS__)
-#define SPHCORE_OMP_PARALLEL_FOR(...) SPHCORE_PRAGMA(omp parallel for __VA_ARGS__)
-#else
-#define SPHCORE_OMP(...)
-#define SPHCORE_OMP_FOR(...)
-#define SPHCORE_OMP_PARALLEL_FOR(...)
-#endif
-
 namespace sphcore {
 namespace detail {
-
-/// Threads to use for a request of `requested`: at least 1, at most the processors available.
-inline int usable_threads(int requested) {
-#ifdef _OPENMP
-  return std::max(1, std::min(requested, omp_get_num_procs()));
-#else
-  (void)requested;
-  return 1;
-#endif
-}
 
 /// Stops long loops promptly. Every thread calls stopped() before a unit of work and skips the
 /// unit once it is true; poll() after each unit asks the caller's should_stop(), only on the

@@ -12,6 +12,7 @@
 #include <limits>
 #include <stdexcept>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "sphcore/engine/context.hpp"
@@ -263,13 +264,14 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
   // of a particle whose support reaches a grid point is listed under each task it reaches, so a
   // task visits exactly the particles that touch it, in slot order: the work is the pairs, however
   // the smoothing lengths are spread (a list by position alone would make every task scan the
-  // particles within the largest support).
+  // particles within the largest support). The list is built in parallel and in slot order:
+  // each particle's images counted, then written; then a counting sort by task, each thread
+  // counting and placing a contiguous share of the entries.
   const Index run = D == 1 ? 256 : 1;
   const Index tasks = (shape[0] + run - 1) / run;
-  std::vector<Index> entry_particle, entry_first, entry_last;
-  std::vector<double> entry_shift;
-  std::vector<Index> task_start(static_cast<std::size_t>(tasks + 1), 0);  // counts, then starts
-  for (Index s = 0; s < n; ++s) {
+  const int workers = usable_threads(threads);
+  // Calls emit(shift, first task, last task) for each image of particle s that reaches the grid.
+  auto images_of = [&](Index s, auto&& emit) {
     const double reach = R * particle_h(s);
     const double margin = reach * (1 + 1e-12);
     const double x0 = search.coordinate(0)[s];
@@ -289,20 +291,57 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
       if (!(from <= double(shape[0] - 1) && to >= 0.0)) continue;
       const Index i0 = from <= 0.0 ? 0 : ceil_index(from);
       const Index i1 = to >= double(shape[0] - 1) ? shape[0] - 1 : floor_index(to);
-      if (i0 > i1) continue;
-      entry_particle.push_back(s);
-      entry_shift.push_back(shift);
-      entry_first.push_back(i0 / run);
-      entry_last.push_back(i1 / run);
-      for (Index t = i0 / run; t <= i1 / run; ++t) ++task_start[t + 1];
+      if (i0 <= i1) emit(shift, i0 / run, i1 / run);
     }
+  };
+  std::vector<Index> first_entry(static_cast<std::size_t>(n + 1), 0);
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
+  for (Index s = 0; s < n; ++s) {
+    Index images = 0;
+    images_of(s, [&](double, Index, Index) { ++images; });
+    first_entry[s + 1] = images;
   }
-  for (Index t = 0; t < tasks; ++t) task_start[t + 1] += task_start[t];
+  for (Index s = 0; s < n; ++s) first_entry[s + 1] += first_entry[s];
+  const Index listed = first_entry[n];
+  std::vector<Index> entry_particle(static_cast<std::size_t>(listed)), entry_first(entry_particle.size()),
+      entry_last(entry_particle.size());
+  std::vector<double> entry_shift(entry_particle.size());
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
+  for (Index s = 0; s < n; ++s) {
+    Index e = first_entry[s];
+    images_of(s, [&](double shift, Index t0, Index t1) {
+      entry_particle[e] = s;
+      entry_shift[e] = shift;
+      entry_first[e] = t0;
+      entry_last[e] = t1;
+      ++e;
+    });
+  }
+  // share c's count of entries under task t at counts[c * tasks + t], then where it writes them
+  std::vector<Index> task_start(static_cast<std::size_t>(tasks + 1), 0);
+  std::vector<Index> counts(static_cast<std::size_t>(workers * tasks), 0);
+  auto share = [&](int c) { return std::pair<Index, Index>(listed * c / workers, listed * (c + 1) / workers); };
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static, 1) num_threads(workers))
+  for (int c = 0; c < workers; ++c) {
+    Index* mine = counts.data() + Index(c) * tasks;
+    for (Index e = share(c).first; e < share(c).second; ++e)
+      for (Index t = entry_first[e]; t <= entry_last[e]; ++t) ++mine[t];
+  }
+  for (Index t = 0; t < tasks; ++t) {
+    Index at = task_start[t];
+    for (int c = 0; c < workers; ++c) {
+      const Index k = counts[Index(c) * tasks + t];
+      counts[Index(c) * tasks + t] = at;
+      at += k;
+    }
+    task_start[t + 1] = at;
+  }
   std::vector<Index> entries(static_cast<std::size_t>(task_start[tasks]));
-  {
-    std::vector<Index> fill(task_start.begin(), task_start.end() - 1);
-    for (std::size_t e = 0; e < entry_particle.size(); ++e)
-      for (Index t = entry_first[e]; t <= entry_last[e]; ++t) entries[fill[t]++] = Index(e);
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static, 1) num_threads(workers))
+  for (int c = 0; c < workers; ++c) {
+    Index* next = counts.data() + Index(c) * tasks;
+    for (Index e = share(c).first; e < share(c).second; ++e)
+      for (Index t = entry_first[e]; t <= entry_last[e]; ++t) entries[next[t]++] = e;
   }
   std::array<std::vector<double>, D> coordinates;  // the grid points' coordinates on each axis
   ScatterGrid<D, Real> grid{box, {}, lo, spacing, {}, shape, nf, values, normalize ? kernel_sum.data() : nullptr};

@@ -25,6 +25,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "sphcore/detail/parallel.hpp"
 #include "sphcore/types.hpp"
 
 // Without optimisation GCC does not flatten, so the dispatched loops would call the lanes'
@@ -37,14 +38,6 @@
 // scalar forms) rounds there as in the portable build; the lanes' fmadd is fused explicitly.
 #define SPHCORE_TARGET_AVX2 __attribute__((target("avx2,fma"), optimize("fp-contract=off")))
 #define SPHCORE_TARGET_AVX512 __attribute__((target("avx512f"), optimize("fp-contract=off")))
-#endif
-// SPHCORE_OMP_SIMD is `#pragma omp simd` with OpenMP (nothing without), which lets the compiler
-// vectorise a loop of lane-wise updates; SPHCORE_PRAGMA(x) is `#pragma x`.
-#define SPHCORE_PRAGMA(x) _Pragma(#x)
-#ifdef _OPENMP
-#define SPHCORE_OMP_SIMD SPHCORE_PRAGMA(omp simd)
-#else
-#define SPHCORE_OMP_SIMD
 #endif
 #if defined(__GNUC__)
 #define SPHCORE_ALWAYS_INLINE inline __attribute__((always_inline))

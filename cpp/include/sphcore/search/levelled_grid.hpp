@@ -52,8 +52,9 @@ class LevelledGrid {
 
   /// positions #N by D; h of size 1 (one level) or N, finite and > 0; cells of each level at
   /// least R h_max(level) / cells_per_support wide, at most 4 n + 64 of them for n particles.
+  /// The build runs on up to `threads` threads; the result does not depend on their number.
   LevelledGrid(PointsRef<double, D> positions, ColumnRef<double> h, double support_radius, const PeriodicBox<D>& box,
-               double cells_per_support)
+               double cells_per_support, int threads = 1)
       : box_(box) {
     const Index n = positions.rows();
     if (h.size() != 1 && h.size() != n)
@@ -66,16 +67,18 @@ class LevelledGrid {
     const double h_max = h.size() ? h.maxCoeff() : 1.0;
     std::vector<int> level(static_cast<std::size_t>(h.size() == 1 ? 0 : n), 0);
     std::array<Index, kMaxLevels> count{};
+    const int workers = detail::usable_threads(threads);
+    (void)workers;  // unused without OpenMP
     if (h.size() == 1) {
       count[0] = n;
     } else {
+      SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
       for (Index j = 0; j < n; ++j) {
         int e = 0;
         std::frexp(h_max / h(j), &e);  // h_max / h in [2^(e-1), 2^e)
-        const int l = std::min(std::max(e - 1, 0), kMaxLevels - 1);
-        level[j] = l;
-        ++count[l];
+        level[j] = std::min(std::max(e - 1, 0), kMaxLevels - 1);
       }
+      for (Index j = 0; j < n; ++j) ++count[level[j]];
     }
     // The levels that hold particles (all of them, as one, when there are none).
     std::array<int, kMaxLevels> renumber{};
@@ -104,7 +107,7 @@ class LevelledGrid {
     order_.resize(static_cast<std::size_t>(n));
     grids_.reserve(static_cast<std::size_t>(levels_));
     if (levels_ == 1) {
-      grids_.emplace_back(positions, cell_size(level_h_max_[0]), box, 4 * n + 64);
+      grids_.emplace_back(positions, cell_size(level_h_max_[0]), box, 4 * n + 64, true, threads);
       order_ = grids_[0].order();
       single_ = true;
       return;
@@ -119,9 +122,11 @@ class LevelledGrid {
     for (int l = 0; l < levels_; ++l) {
       const Index b = members[l], m = members[l + 1] - b;
       PointsMatrix<double, D> mine(m, D);
+      SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
       for (Index t = 0; t < m; ++t) mine.row(t) = positions.row(by_level[b + t]);
-      grids_.emplace_back(mine, cell_size(level_h_max_[l]), box, 4 * m + 64, false);
+      grids_.emplace_back(mine, cell_size(level_h_max_[l]), box, 4 * m + 64, false, threads);
       const auto& local = grids_.back().order();
+      SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
       for (Index t = 0; t < m; ++t) {
         const Index j = by_level[b + local[t]];
         order_[b + t] = j;
