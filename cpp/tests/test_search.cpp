@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "sphcore/detail/counting_sort.hpp"
 #include "sphcore/search/cell_grid.hpp"
 #include "sphcore/search/levelled_grid.hpp"
 
@@ -232,6 +233,29 @@ TEST_CASE("cell and levelled grids: the same build on any number of threads") {
       for (int l = 0; l <= one.levels(); ++l) CHECK(many.level_begin(l) == one.level_begin(l));
       for (int a = 0; a < 3; ++a)
         CHECK(std::equal(one.coordinate(a), one.coordinate(a) + x.rows(), many.coordinate(a)));
+    }
+  }
+}
+
+TEST_CASE("list_by_bucket: every item under each bucket of its range, in item order, on any number of threads") {
+  std::mt19937_64 rng(5);
+  for (const std::int64_t buckets : {1, 7, 300, 100000}) {
+    const std::int64_t count = 20000;
+    std::vector<std::int64_t> first(count), last(count);
+    for (std::int64_t e = 0; e < count; ++e) {
+      first[e] = std::int64_t(rng() % std::uint64_t(buckets));
+      last[e] = std::min<std::int64_t>(buckets - 1, first[e] + std::int64_t(rng() % 3));
+    }
+    // The brute-force listing.
+    std::vector<std::vector<std::int64_t>> expected(static_cast<std::size_t>(buckets));
+    for (std::int64_t e = 0; e < count; ++e)
+      for (std::int64_t b = first[e]; b <= last[e]; ++b) expected[b].push_back(e);
+    for (const int threads : {1, 2, 5}) {
+      std::vector<std::int64_t> start, items;
+      sphcore::detail::list_by_bucket(first.data(), last.data(), count, buckets, threads, start, items);
+      REQUIRE(start.size() == std::size_t(buckets + 1));
+      for (std::int64_t b = 0; b < buckets; ++b)
+        CHECK(std::vector<std::int64_t>(items.begin() + start[b], items.begin() + start[b + 1]) == expected[b]);
     }
   }
 }

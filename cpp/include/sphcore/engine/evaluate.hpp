@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "sphcore/detail/counting_sort.hpp"
 #include "sphcore/engine/line_pass.hpp"
 #include "sphcore/engine/scatter_points.hpp"
 
@@ -142,7 +143,9 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
 
   // Particle data in the search's order: volumes, volume-weighted fields, per-particle h.
   const auto& order = search.order();
+  const int threads = usable_threads(request.threads);
   std::vector<double> weight(static_cast<std::size_t>(n)), weighted(static_cast<std::size_t>(n * nf));
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(threads))
   for (Index s = 0; s < n; ++s) {
     const Index j = order[s];
     weight[s] = volumes(j);
@@ -156,6 +159,7 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
     norm.resize(static_cast<std::size_t>(n));
     reach2.resize(static_cast<std::size_t>(n));
     hs.resize(static_cast<std::size_t>(n));
+    SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(threads))
     for (Index s = 0; s < n; ++s) {
       hs[s] = particle_h(s);
       inverse_h[s] = 1.0 / hs[s];
@@ -178,39 +182,34 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
 
   // Queries in spatial order, by a counting sort on their cell. For the line path, also their
   // coordinates and cells (-1 outside the grid) in that order, read there in sequence.
-  std::vector<Index> query_order(static_cast<std::size_t>(m)), line_start, sorted_x;
+  std::vector<Index> query_order, line_start, sorted_x;
   std::vector<double> sorted_at;
   if (!scatter) {
     const Index keys = std::max<Index>(search.key_count(), 1);
-    std::vector<Index> start(static_cast<std::size_t>(keys + 1), 0), key(static_cast<std::size_t>(m)), x_cell;
+    std::vector<Index> start, key(static_cast<std::size_t>(m)), x_cell;
     if (lines) {
       x_cell.resize(static_cast<std::size_t>(m));
       sorted_x.resize(static_cast<std::size_t>(m));
       sorted_at.resize(static_cast<std::size_t>(m * D));
     }
+    SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(threads))
     for (Index i = 0; i < m; ++i) {
-      if (search.levels() == 1) {
-        if (lines) {
-          key[i] = search.level(0).locate(at.row(i).transpose(), x_cell[i]);
-          x_cell[i] = x_cell[i] < 0 ? -1 : key[i];
-        }
+      if (lines) {  // one level
+        key[i] = search.level(0).locate(at.row(i).transpose(), x_cell[i]);
+        x_cell[i] = x_cell[i] < 0 ? -1 : key[i];
+      } else {
+        key[i] = n > 0 ? search.sort_key(at.row(i).transpose()) : 0;
       }
-      if (!lines) key[i] = n > 0 ? search.sort_key(at.row(i).transpose()) : 0;
-      ++start[key[i] + 1];
     }
-    for (Index k = 0; k < keys; ++k) start[k + 1] += start[k];
-    if (search.levels() == 1) {
+    list_by_bucket(key.data(), key.data(), m, keys, threads, start, query_order);
+    if (lines) {
       // Slab l (cells of keys [l S, (l + 1) S)) holds the sorted queries [line_start[l], line_start[l + 1]).
-      if (lines) {
-        const Index slab = slab_keys(search), count = keys / slab;
-        line_start.resize(static_cast<std::size_t>(count + 1));
-        for (Index l = 0; l <= count; ++l) line_start[l] = start[l * slab];
-      }
-    }
-    for (Index i = 0; i < m; ++i) {
-      const Index t = start[key[i]]++;
-      query_order[t] = i;
-      if (lines) {
+      const Index slab = slab_keys(search), count = keys / slab;
+      line_start.resize(static_cast<std::size_t>(count + 1));
+      for (Index l = 0; l <= count; ++l) line_start[l] = start[l * slab];
+      SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(threads))
+      for (Index t = 0; t < m; ++t) {
+        const Index i = query_order[t];
         sorted_x[t] = x_cell[i];
         for (int a = 0; a < D; ++a) sorted_at[t * D + a] = at(i, a);
       }
@@ -231,12 +230,12 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
   job.simd = std::min(simd_selected(), request.simd);
   if (scatter) {
     if (moments == Moments::full) {
-      scatter_values<Moments::full>(kernel, job, usable_threads(request.threads));
+      scatter_values<Moments::full>(kernel, job, threads);
     } else {
-      scatter_values<Moments::values>(kernel, job, usable_threads(request.threads));
+      scatter_values<Moments::values>(kernel, job, threads);
     }
   } else {
-    dispatch(kernel, moments, mode, job, query_order.data(), 0, m, usable_threads(request.threads));
+    dispatch(kernel, moments, mode, job, query_order.data(), 0, m, threads);
   }
   return !interrupt.stopped();
 }

@@ -9,12 +9,13 @@
 #include <array>
 #include <cmath>
 #include <exception>
+#include <initializer_list>
 #include <limits>
 #include <stdexcept>
 #include <type_traits>
-#include <utility>
 #include <vector>
 
+#include "sphcore/detail/counting_sort.hpp"
 #include "sphcore/engine/context.hpp"
 #include "sphcore/kernels.hpp"
 
@@ -264,9 +265,8 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
   // of a particle whose support reaches a grid point is listed under each task it reaches, so a
   // task visits exactly the particles that touch it, in slot order: the work is the pairs, however
   // the smoothing lengths are spread (a list by position alone would make every task scan the
-  // particles within the largest support). The list is built in parallel and in slot order:
-  // each particle's images counted, then written; then a counting sort by task, each thread
-  // counting and placing a contiguous share of the entries.
+  // particles within the largest support). The list is built on the threads, in slot order:
+  // each particle's images counted, then written, then listed under their tasks.
   const Index run = D == 1 ? 256 : 1;
   const Index tasks = (shape[0] + run - 1) / run;
   const int workers = usable_threads(threads);
@@ -294,55 +294,25 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
       if (i0 <= i1) emit(shift, i0 / run, i1 / run);
     }
   };
-  std::vector<Index> first_entry(static_cast<std::size_t>(n + 1), 0);
-  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
-  for (Index s = 0; s < n; ++s) {
-    Index images = 0;
-    images_of(s, [&](double, Index, Index) { ++images; });
-    first_entry[s + 1] = images;
-  }
-  for (Index s = 0; s < n; ++s) first_entry[s + 1] += first_entry[s];
-  const Index listed = first_entry[n];
-  std::vector<Index> entry_particle(static_cast<std::size_t>(listed)), entry_first(entry_particle.size()),
-      entry_last(entry_particle.size());
-  std::vector<double> entry_shift(entry_particle.size());
-  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
-  for (Index s = 0; s < n; ++s) {
-    Index e = first_entry[s];
-    images_of(s, [&](double shift, Index t0, Index t1) {
-      entry_particle[e] = s;
-      entry_shift[e] = shift;
-      entry_first[e] = t0;
-      entry_last[e] = t1;
-      ++e;
-    });
-  }
-  // share c's count of entries under task t at counts[c * tasks + t], then where it writes them
-  std::vector<Index> task_start(static_cast<std::size_t>(tasks + 1), 0);
-  std::vector<Index> counts(static_cast<std::size_t>(workers * tasks), 0);
-  auto share = [&](int c) { return std::pair<Index, Index>(listed * c / workers, listed * (c + 1) / workers); };
-  SPHCORE_OMP_PARALLEL_FOR(schedule(static, 1) num_threads(workers))
-  for (int c = 0; c < workers; ++c) {
-    Index* mine = counts.data() + Index(c) * tasks;
-    for (Index e = share(c).first; e < share(c).second; ++e)
-      for (Index t = entry_first[e]; t <= entry_last[e]; ++t) ++mine[t];
-  }
-  for (Index t = 0; t < tasks; ++t) {
-    Index at = task_start[t];
-    for (int c = 0; c < workers; ++c) {
-      const Index k = counts[Index(c) * tasks + t];
-      counts[Index(c) * tasks + t] = at;
-      at += k;
-    }
-    task_start[t + 1] = at;
-  }
-  std::vector<Index> entries(static_cast<std::size_t>(task_start[tasks]));
-  SPHCORE_OMP_PARALLEL_FOR(schedule(static, 1) num_threads(workers))
-  for (int c = 0; c < workers; ++c) {
-    Index* next = counts.data() + Index(c) * tasks;
-    for (Index e = share(c).first; e < share(c).second; ++e)
-      for (Index t = entry_first[e]; t <= entry_last[e]; ++t) entries[next[t]++] = e;
-  }
+  std::vector<Index> entry_particle, entry_first, entry_last;
+  std::vector<double> entry_shift;
+  Index listed = 0;
+  list_entries(
+      n, workers, images_of,
+      [&](Index total) {
+        listed = total;
+        for (auto* column : {&entry_particle, &entry_first, &entry_last})
+          column->resize(static_cast<std::size_t>(total));
+        entry_shift.resize(static_cast<std::size_t>(total));
+      },
+      [&](Index e, Index s, double shift, Index t0, Index t1) {
+        entry_particle[e] = s;
+        entry_shift[e] = shift;
+        entry_first[e] = t0;
+        entry_last[e] = t1;
+      });
+  std::vector<Index> task_start, entries;
+  list_by_bucket(entry_first.data(), entry_last.data(), listed, tasks, workers, task_start, entries);
   std::array<std::vector<double>, D> coordinates;  // the grid points' coordinates on each axis
   ScatterGrid<D, Real> grid{box, {}, lo, spacing, {}, shape, nf, values, normalize ? kernel_sum.data() : nullptr};
   grid.row_stride = D == 1 ? 0 : shape[D - 1];

@@ -18,8 +18,10 @@
 #include <cmath>
 #include <cstdint>
 #include <exception>
+#include <initializer_list>
 #include <vector>
 
+#include "sphcore/detail/counting_sort.hpp"
 #include "sphcore/engine/outputs.hpp"
 #include "sphcore/engine/pair_pass.hpp"
 
@@ -88,36 +90,32 @@ Index query_cell(const QueryGrid<D>& g, int a, double v) {
   return c <= 0 ? 0 : (c >= double(g.cells[a] - 1) ? g.cells[a] - 1 : Index(c));
 }
 
-// The cell key of each query, and each cell's count in g.start[c + 1] (g.start[0] = 0).
+// The queries in cell order (a stable counting sort, on threads): g.start[c] the first position
+// of cell c, g.order the query at each position.
 template <int D>
-void count_queries(PointsRef<double, D> at, QueryGrid<D>& g, std::vector<Index>& key) {
+void sort_queries(PointsRef<double, D> at, QueryGrid<D>& g, int threads) {
   const Index m = at.rows();
   Index total = 1;
   for (int a = 0; a < D; ++a) total *= g.cells[a];
-  key.resize(static_cast<std::size_t>(m));
-  g.start.assign(static_cast<std::size_t>(total + 1), 0);
+  std::vector<Index> key(static_cast<std::size_t>(m));
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(threads))
   for (Index i = 0; i < m; ++i) {
     Index k = 0;
     for (int a = 0; a < D; ++a) k += query_cell(g, a, at(i, a)) * g.stride[a];
     key[i] = k;
-    ++g.start[k + 1];
   }
+  list_by_bucket(key.data(), key.data(), m, total, threads, g.start, g.order);
 }
 
-// After count_queries: the queries in cell order (a counting sort; in each cell in their given
-// order), g.start made the cells' first positions.
+// After sort_queries: the queries' coordinates in cell order.
 template <int D>
-void place_queries(PointsRef<double, D> at, const std::vector<Index>& key, QueryGrid<D>& g) {
+void place_queries(PointsRef<double, D> at, QueryGrid<D>& g, int threads) {
+  (void)threads;  // unused without OpenMP
   const Index m = at.rows();
-  for (std::size_t c = 0; c + 1 < g.start.size(); ++c) g.start[c + 1] += g.start[c];
-  std::vector<Index> fill(g.start.begin(), g.start.end() - 1);
-  g.order.resize(static_cast<std::size_t>(m));
   for (auto& column : g.x) column.resize(static_cast<std::size_t>(m));
-  for (Index i = 0; i < m; ++i) {
-    const Index t = fill[key[i]]++;
-    g.order[t] = i;
-    for (int a = 0; a < D; ++a) g.x[a][t] = at(i, a);
-  }
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(threads))
+  for (Index t = 0; t < m; ++t)
+    for (int a = 0; a < D; ++a) g.x[a][t] = at(g.order[t], a);
 }
 
 // The per-query sums, in sorted order: count, s0 = sum V_j W and a0 = sum V_j A_j W (F per query);
@@ -252,55 +250,64 @@ void visit_query_cells(const Kernel& kernel, const QueryGrid<D>& g, const Scatte
 // query's pairs.
 template <Moments Mo, int D, class Kernel>
 void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
-  (void)threads;  // unused without OpenMP
   const LevelledGrid<D>& search = job.search;
   const Index n = Index(search.size()), m = job.at.rows(), nf = job.nf;
   QueryGrid<D> g;
   // Cells of about the queries' mean spacing, or twice it when the queries are spread out (at most
   // a few per occupied cell, as on a grid): fewer cells to walk, a few more queries to test.
-  std::vector<Index> key;
   shape_query_grid(job.at, search.box(), 1.0, g);
-  count_queries(job.at, g, key);
+  sort_queries(job.at, g, threads);
   Index occupied = 0;
-  for (std::size_t c = 1; c < g.start.size(); ++c) occupied += g.start[c] > 0 ? 1 : 0;
+  for (std::size_t c = 0; c + 1 < g.start.size(); ++c) occupied += g.start[c + 1] > g.start[c] ? 1 : 0;
   if (double(m) < 4.0 * double(std::max<Index>(occupied, 1))) {
     shape_query_grid(job.at, search.box(), 2.0, g);
-    count_queries(job.at, g, key);
+    sort_queries(job.at, g, threads);
   }
-  place_queries(job.at, key, g);
+  place_queries(job.at, g, threads);
 
   // Entries: each particle image along axis 0 with the cells of axis 0 it reaches, listed under
-  // each task (a run of cells along axis 0) it reaches, in slot order.
+  // each task (a run of cells along axis 0) it reaches, in slot order: counted, written and
+  // listed on the threads.
   const Index run = D == 1 ? 64 : 1;
   const Index n0 = g.cells[0], tasks = (n0 + run - 1) / run;
-  std::vector<Index> entry_particle, entry_first, entry_last, task_start(static_cast<std::size_t>(tasks + 1), 0);
-  std::vector<double> entry_shift;
   const double edge0 = g.edge[0], lo0 = g.lo[0], period0 = g.length[0];
-  for (Index s = 0; s < n; ++s) {
+  // Calls emit(shift, first cell, last cell) for each image of particle s (one per period of its
+  // unwrapped range of cells).
+  auto images_of = [&](Index s, auto&& emit) {
     const double x = search.coordinate(0)[s], reach = std::sqrt(job.reach2[s]);
     Index first = floor_index((x - reach - lo0) / edge0), last = floor_index((x + reach - lo0) / edge0);
     if (!(period0 > 0)) {
       first = std::max<Index>(first, 0);
       last = std::min<Index>(last, n0 - 1);
     }
-    for (Index c = first; c <= last;) {  // one entry per period of the unwrapped range
+    for (Index c = first; c <= last;) {
       const Index period = floor_div(c, n0);
       const Index w0 = c - period * n0, w1 = std::min(n0 - 1, w0 + (last - c));
-      entry_particle.push_back(s);
-      entry_shift.push_back(-double(period) * period0);
-      entry_first.push_back(w0);
-      entry_last.push_back(w1);
-      for (Index t = w0 / run; t <= w1 / run; ++t) ++task_start[t + 1];
+      emit(-double(period) * period0, w0, w1);
       c += w1 - w0 + 1;
     }
-  }
-  for (Index t = 0; t < tasks; ++t) task_start[t + 1] += task_start[t];
-  std::vector<Index> entries(static_cast<std::size_t>(task_start[tasks]));
-  {
-    std::vector<Index> fill(task_start.begin(), task_start.end() - 1);
-    for (std::size_t e = 0; e < entry_particle.size(); ++e)
-      for (Index t = entry_first[e] / run; t <= entry_last[e] / run; ++t) entries[fill[t]++] = Index(e);
-  }
+  };
+  std::vector<Index> entry_particle, entry_first, entry_last, first_task, last_task;
+  std::vector<double> entry_shift;
+  Index listed = 0;
+  list_entries(
+      n, threads, images_of,
+      [&](Index total) {
+        listed = total;
+        for (auto* column : {&entry_particle, &entry_first, &entry_last, &first_task, &last_task})
+          column->resize(static_cast<std::size_t>(total));
+        entry_shift.resize(static_cast<std::size_t>(total));
+      },
+      [&](Index e, Index s, double shift, Index w0, Index w1) {
+        entry_particle[e] = s;
+        entry_shift[e] = shift;
+        entry_first[e] = w0;
+        entry_last[e] = w1;
+        first_task[e] = w0 / run;
+        last_task[e] = w1 / run;
+      });
+  std::vector<Index> task_start, entries;
+  list_by_bucket(first_task.data(), last_task.data(), listed, tasks, threads, task_start, entries);
 
   PointSums sums;
   sums.count.assign(static_cast<std::size_t>(m), 0.0);

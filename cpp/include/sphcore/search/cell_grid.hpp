@@ -39,6 +39,7 @@
 #include <string>
 #include <vector>
 
+#include "sphcore/detail/counting_sort.hpp"
 #include "sphcore/detail/parallel.hpp"
 #include "sphcore/types.hpp"
 
@@ -111,7 +112,7 @@ class CellGrid {
     }
     cell_count_ = stride;
 
-    // Counting sort of the particles by cell: the cells of the particles, then their slots.
+    // Counting sort of the particles by cell (stable, on threads): the cells, then the slots.
     const int workers = detail::usable_threads(threads);
     (void)workers;  // unused without OpenMP
     std::vector<Index> cell_of(static_cast<std::size_t>(n));
@@ -121,41 +122,7 @@ class CellGrid {
       for (int a = 0; a < D; ++a) key += clamp_cell(a, cell_coordinate(a, positions(i, a))) * stride_[a];
       cell_of[static_cast<std::size_t>(i)] = key;
     }
-    cell_start_.assign(static_cast<std::size_t>(cell_count_ + 1), 0);
-    order_.resize(static_cast<std::size_t>(n));
-    // With several threads each counts the cells of a contiguous share of the particles, and a
-    // cell's slots go to the shares in order: the same stable order as one thread's. Taken when
-    // the threads' counts take no more room than the particles' own arrays.
-    const int shares = workers > 1 && Index(workers) * cell_count_ <= 4 * n ? workers : 1;
-    if (shares == 1) {
-      for (Index i = 0; i < n; ++i) ++cell_start_[static_cast<std::size_t>(cell_of[i] + 1)];
-      for (Index c = 0; c < cell_count_; ++c) cell_start_[c + 1] += cell_start_[c];
-      std::vector<Index> fill(cell_start_.begin(), cell_start_.end() - 1);
-      for (Index i = 0; i < n; ++i) order_[static_cast<std::size_t>(fill[cell_of[i]]++)] = i;
-    } else {
-      std::vector<Index> next(static_cast<std::size_t>(shares * cell_count_), 0);  // counts, then slots
-      SPHCORE_OMP_PARALLEL_FOR(schedule(static, 1) num_threads(shares))
-      for (int share = 0; share < shares; ++share) {
-        Index* const mine = next.data() + share * cell_count_;
-        for (Index i = n * share / shares; i < n * (share + 1) / shares; ++i) ++mine[cell_of[i]];
-      }
-      Index at = 0;
-      for (Index c = 0; c < cell_count_; ++c) {
-        cell_start_[c] = at;
-        for (int share = 0; share < shares; ++share) {
-          Index& slot = next[static_cast<std::size_t>(share * cell_count_ + c)];
-          const Index count = slot;
-          slot = at;
-          at += count;
-        }
-      }
-      cell_start_[cell_count_] = at;
-      SPHCORE_OMP_PARALLEL_FOR(schedule(static, 1) num_threads(shares))
-      for (int share = 0; share < shares; ++share) {
-        Index* const mine = next.data() + share * cell_count_;
-        for (Index i = n * share / shares; i < n * (share + 1) / shares; ++i) order_[mine[cell_of[i]]++] = i;
-      }
-    }
+    detail::list_by_bucket(cell_of.data(), cell_of.data(), n, cell_count_, threads, cell_start_, order_);
     if (!keep_coordinates) return;
     for (int a = 0; a < D; ++a) coordinates_[a].resize(static_cast<std::size_t>(n));
     SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
