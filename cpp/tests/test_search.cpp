@@ -239,23 +239,50 @@ TEST_CASE("cell and levelled grids: the same build on any number of threads") {
 
 TEST_CASE("list_by_bucket: every item under each bucket of its range, in item order, on any number of threads") {
   std::mt19937_64 rng(5);
-  for (const std::int64_t buckets : {1, 7, 300, 100000}) {
-    const std::int64_t count = 20000;
-    std::vector<std::int64_t> first(count), last(count);
-    for (std::int64_t e = 0; e < count; ++e) {
-      first[e] = std::int64_t(rng() % std::uint64_t(buckets));
-      last[e] = std::min<std::int64_t>(buckets - 1, first[e] + std::int64_t(rng() % 3));
+  for (const std::int64_t run : {1, 3}) {
+    for (const std::int64_t buckets : {1, 7, 300, 100000}) {
+      const std::int64_t count = 20000, span = buckets * run;
+      std::vector<std::int64_t> first(count), last(count);
+      for (std::int64_t e = 0; e < count; ++e) {
+        first[e] = std::int64_t(rng() % std::uint64_t(span));
+        last[e] = std::min<std::int64_t>(span - 1, first[e] + std::int64_t(rng() % std::uint64_t(3 * run)));
+      }
+      // The brute-force listing: item e under the buckets of the values first[e] .. last[e].
+      std::vector<std::vector<std::int64_t>> expected(static_cast<std::size_t>(buckets));
+      for (std::int64_t e = 0; e < count; ++e)
+        for (std::int64_t b = 0; b < buckets; ++b)
+          if (first[e] < (b + 1) * run && last[e] >= b * run) expected[b].push_back(e);
+      for (const int threads : {1, 2, 5}) {
+        std::vector<std::int64_t> start, items;
+        sphcore::detail::list_by_bucket(first.data(), last.data(), count, buckets, threads, start, items, run);
+        REQUIRE(start.size() == std::size_t(buckets + 1));
+        for (std::int64_t b = 0; b < buckets; ++b)
+          CHECK(std::vector<std::int64_t>(items.begin() + start[b], items.begin() + start[b + 1]) == expected[b]);
+      }
     }
-    // The brute-force listing.
-    std::vector<std::vector<std::int64_t>> expected(static_cast<std::size_t>(buckets));
-    for (std::int64_t e = 0; e < count; ++e)
-      for (std::int64_t b = first[e]; b <= last[e]; ++b) expected[b].push_back(e);
-    for (const int threads : {1, 2, 5}) {
-      std::vector<std::int64_t> start, items;
-      sphcore::detail::list_by_bucket(first.data(), last.data(), count, buckets, threads, start, items);
-      REQUIRE(start.size() == std::size_t(buckets + 1));
-      for (std::int64_t b = 0; b < buckets; ++b)
-        CHECK(std::vector<std::int64_t>(items.begin() + start[b], items.begin() + start[b + 1]) == expected[b]);
-    }
+  }
+}
+
+TEST_CASE("list_images: each particle's images in particle order, on any number of threads") {
+  // Particle s has s % 4 images, image j moved by j and reaching s .. s + j.
+  const std::int64_t n = 5003;
+  auto images_of = [](std::int64_t s, auto&& emit) {
+    for (std::int64_t j = 0; j < s % 4; ++j) emit(double(j), s, s + j);
+  };
+  sphcore::detail::ImageList expected;
+  for (std::int64_t s = 0; s < n; ++s)
+    images_of(s, [&](double shift, std::int64_t a, std::int64_t b) {
+      expected.particle.push_back(s);
+      expected.shift.push_back(shift);
+      expected.first.push_back(a);
+      expected.last.push_back(b);
+    });
+  for (const int threads : {1, 2, 7}) {
+    const sphcore::detail::ImageList list = sphcore::detail::list_images(n, threads, images_of);
+    REQUIRE(list.size() == expected.size());
+    CHECK(list.particle == expected.particle);
+    CHECK(list.shift == expected.shift);
+    CHECK(list.first == expected.first);
+    CHECK(list.last == expected.last);
   }
 }

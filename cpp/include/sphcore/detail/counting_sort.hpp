@@ -12,15 +12,15 @@
 namespace sphcore {
 namespace detail {
 
-/// Lists each item e of 0..count-1 under every bucket of [first[e], last[e]] (0 <= first <= last
-/// < buckets): bucket b's items are items[start[b] .. start[b + 1]), in increasing e. With one
-/// bucket per item (first == last) this is a stable counting sort by key. On up to `threads`
-/// threads, each counting and then placing a contiguous share of the items, the shares' slots in
-/// share order, so the result is that of one thread; one thread does it all when the threads'
-/// counts would need more room than 4 count.
+/// Lists each item e of 0..count-1 under every bucket of [first[e] / run, last[e] / run]
+/// (0 <= first <= last < buckets * run): bucket b's items are items[start[b] .. start[b + 1]), in
+/// increasing e. With one bucket per item (first == last, run 1) this is a stable counting sort by
+/// key. On up to `threads` threads, each counting and then placing a contiguous share of the items,
+/// the shares' slots in share order, so the result is that of one thread; one thread does it all
+/// when the threads' counts would need more room than 4 count.
 inline void list_by_bucket(const std::int64_t* first, const std::int64_t* last, std::int64_t count,
                            std::int64_t buckets, int threads, std::vector<std::int64_t>& start,
-                           std::vector<std::int64_t>& items) {
+                           std::vector<std::int64_t>& items, std::int64_t run = 1) {
   using Index = std::int64_t;
   const int workers = usable_threads(threads);
   const int shares = workers > 1 && Index(workers) * buckets <= 4 * count ? workers : 1;
@@ -30,7 +30,7 @@ inline void list_by_bucket(const std::int64_t* first, const std::int64_t* last, 
   for (int share = 0; share < shares; ++share) {
     Index* const mine = next.data() + share * buckets;
     for (Index e = share_begin(share); e < share_begin(share + 1); ++e)
-      for (Index b = first[e]; b <= last[e]; ++b) ++mine[b];
+      for (Index b = first[e] / run; b <= last[e] / run; ++b) ++mine[b];
   }
   start.assign(static_cast<std::size_t>(buckets + 1), 0);
   Index at = 0;
@@ -49,32 +49,50 @@ inline void list_by_bucket(const std::int64_t* first, const std::int64_t* last, 
   for (int share = 0; share < shares; ++share) {
     Index* const mine = next.data() + share * buckets;
     for (Index e = share_begin(share); e < share_begin(share + 1); ++e)
-      for (Index b = first[e]; b <= last[e]; ++b) items[static_cast<std::size_t>(mine[b]++)] = e;
+      for (Index b = first[e] / run; b <= last[e] / run; ++b) items[static_cast<std::size_t>(mine[b]++)] = e;
   }
 }
 
-/// The entries of the items 0..n-1, in item order, on up to `threads` threads: item s emits its
-/// own through entries_of(s, emit), with emit(double, Index, Index). They are counted first, then
-/// resize(total) is called and each written through store(e, s, ...) at its position e.
-template <class EntriesOf, class Resize, class Store>
-void list_entries(std::int64_t n, int threads, const EntriesOf& entries_of, const Resize& resize, const Store& store) {
+/// Particle images, each with the range of cells (or grid points) it reaches along one axis:
+/// image e is particle[e] moved by shift[e] along that axis, reaching first[e] .. last[e].
+struct ImageList {
+  std::vector<std::int64_t> particle, first, last;
+  std::vector<double> shift;
+  std::int64_t size() const { return std::int64_t(particle.size()); }
+};
+
+/// The images of the particles 0..n-1, in particle order, on up to `threads` threads: particle s
+/// emits its own through images_of(s, emit), with emit(shift, first, last). They are counted
+/// first, then each thread writes those of its particles at their positions.
+template <class ImagesOf>
+ImageList list_images(std::int64_t n, int threads, const ImagesOf& images_of) {
   using Index = std::int64_t;
   const int workers = usable_threads(threads);
   (void)workers;  // unused without OpenMP
-  std::vector<Index> first(static_cast<std::size_t>(n + 1), 0);
+  std::vector<Index> begin(static_cast<std::size_t>(n + 1), 0);
   SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
   for (Index s = 0; s < n; ++s) {
     Index k = 0;
-    entries_of(s, [&](double, Index, Index) { ++k; });
-    first[static_cast<std::size_t>(s + 1)] = k;
+    images_of(s, [&](double, Index, Index) { ++k; });
+    begin[static_cast<std::size_t>(s + 1)] = k;
   }
-  for (Index s = 0; s < n; ++s) first[static_cast<std::size_t>(s + 1)] += first[static_cast<std::size_t>(s)];
-  resize(first[static_cast<std::size_t>(n)]);
+  for (Index s = 0; s < n; ++s) begin[static_cast<std::size_t>(s + 1)] += begin[static_cast<std::size_t>(s)];
+  ImageList list;
+  const auto total = static_cast<std::size_t>(begin[static_cast<std::size_t>(n)]);
+  for (auto* column : {&list.particle, &list.first, &list.last}) column->resize(total);
+  list.shift.resize(total);
   SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
   for (Index s = 0; s < n; ++s) {
-    Index e = first[static_cast<std::size_t>(s)];
-    entries_of(s, [&](double shift, Index a, Index b) { store(e++, s, shift, a, b); });
+    auto e = static_cast<std::size_t>(begin[static_cast<std::size_t>(s)]);
+    images_of(s, [&](double shift, Index a, Index b) {
+      list.particle[e] = s;
+      list.shift[e] = shift;
+      list.first[e] = a;
+      list.last[e] = b;
+      ++e;
+    });
   }
+  return list;
 }
 
 }  // namespace detail

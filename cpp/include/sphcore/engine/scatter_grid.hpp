@@ -270,7 +270,7 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
   const Index run = D == 1 ? 256 : 1;
   const Index tasks = (shape[0] + run - 1) / run;
   const int workers = usable_threads(threads);
-  // Calls emit(shift, first task, last task) for each image of particle s that reaches the grid.
+  // Calls emit(shift, first point, last point along axis 0) for each image of particle s that reaches the grid.
   auto images_of = [&](Index s, auto&& emit) {
     const double reach = R * particle_h(s);
     const double margin = reach * (1 + 1e-12);
@@ -281,8 +281,8 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
       k_first = clamped_index(std::ceil((lo[0] - reach - x0) / L));
       k_last = clamped_index(std::floor((lo[0] + double(shape[0]) * spacing[0] + reach - x0) / L));
     }
-    ImageWalk images(x0, reach, box.length[0], lo[0], spacing[0], shape[0], k_first, k_last);
-    for (Index k; images.next(k);) {
+    ImageWalk walk(x0, reach, box.length[0], lo[0], spacing[0], shape[0], k_first, k_last);
+    for (Index k; walk.next(k);) {
       const double shift = box.periodic(0) ? double(k) * box.length[0] : 0.0;
       const double pos = x0 + shift;
       // The grid points i of axis 0 with |lo + (i + 1/2) spacing - pos| <= reach (and a margin).
@@ -291,28 +291,12 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
       if (!(from <= double(shape[0] - 1) && to >= 0.0)) continue;
       const Index i0 = from <= 0.0 ? 0 : ceil_index(from);
       const Index i1 = to >= double(shape[0] - 1) ? shape[0] - 1 : floor_index(to);
-      if (i0 <= i1) emit(shift, i0 / run, i1 / run);
+      if (i0 <= i1) emit(shift, i0, i1);
     }
   };
-  std::vector<Index> entry_particle, entry_first, entry_last;
-  std::vector<double> entry_shift;
-  Index listed = 0;
-  list_entries(
-      n, workers, images_of,
-      [&](Index total) {
-        listed = total;
-        for (auto* column : {&entry_particle, &entry_first, &entry_last})
-          column->resize(static_cast<std::size_t>(total));
-        entry_shift.resize(static_cast<std::size_t>(total));
-      },
-      [&](Index e, Index s, double shift, Index t0, Index t1) {
-        entry_particle[e] = s;
-        entry_shift[e] = shift;
-        entry_first[e] = t0;
-        entry_last[e] = t1;
-      });
+  const ImageList images = list_images(n, workers, images_of);
   std::vector<Index> task_start, entries;
-  list_by_bucket(entry_first.data(), entry_last.data(), listed, tasks, workers, task_start, entries);
+  list_by_bucket(images.first.data(), images.last.data(), images.size(), tasks, workers, task_start, entries, run);
   std::array<std::vector<double>, D> coordinates;  // the grid points' coordinates on each axis
   ScatterGrid<D, Real> grid{box, {}, lo, spacing, {}, shape, nf, values, normalize ? kernel_sum.data() : nullptr};
   grid.row_stride = D == 1 ? 0 : shape[D - 1];
@@ -364,11 +348,11 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
           lanes::with_lanes(simd, [&](auto) {
             for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
               const Index entry = entries[e];
-              const Index s = entry_particle[entry];
+              const Index s = images.particle[entry];
               const double h = particle_h(s);
               Vector<double, D> pos;
               for (int a = 0; a < D; ++a) pos[a] = search.coordinate(a)[s];
-              pos[0] += entry_shift[entry];
+              pos[0] += images.shift[entry];
               ScatterParticle<D, Real> particle{pos,       (R * h) * (R * h) * (1 + 1e-12), {}, inverse_h[s], norm[s],
                                                 weight[s], weighted.data() + s * nf};
               find_images(mine, particle);

@@ -287,27 +287,9 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
       c += w1 - w0 + 1;
     }
   };
-  std::vector<Index> entry_particle, entry_first, entry_last, first_task, last_task;
-  std::vector<double> entry_shift;
-  Index listed = 0;
-  list_entries(
-      n, threads, images_of,
-      [&](Index total) {
-        listed = total;
-        for (auto* column : {&entry_particle, &entry_first, &entry_last, &first_task, &last_task})
-          column->resize(static_cast<std::size_t>(total));
-        entry_shift.resize(static_cast<std::size_t>(total));
-      },
-      [&](Index e, Index s, double shift, Index w0, Index w1) {
-        entry_particle[e] = s;
-        entry_shift[e] = shift;
-        entry_first[e] = w0;
-        entry_last[e] = w1;
-        first_task[e] = w0 / run;
-        last_task[e] = w1 / run;
-      });
+  const ImageList images = list_images(n, threads, images_of);
   std::vector<Index> task_start, entries;
-  list_by_bucket(first_task.data(), last_task.data(), listed, tasks, threads, task_start, entries);
+  list_by_bucket(images.first.data(), images.last.data(), images.size(), tasks, threads, task_start, entries, run);
 
   PointSums sums;
   sums.count.assign(static_cast<std::size_t>(m), 0.0);
@@ -329,12 +311,12 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
       lanes::with_lanes(job.simd, [&](auto) {
         for (Index k = task_start[task]; k < task_start[task + 1] && !job.interrupt->stopped(); ++k) {
           const Index entry = entries[k];
-          const Index s = entry_particle[entry];
+          const Index s = images.particle[entry];
           ScatterSource<D> p{Vector<double, D>(), job.reach2[s], job.inverse_h[s],
                              job.norm[s],         job.weight[s], job.weighted + s * nf};
           for (int a = 0; a < D; ++a) p.position[a] = search.coordinate(a)[s];
-          p.position[0] += entry_shift[entry];
-          for (Index c = std::max(c0, entry_first[entry]); c <= std::min(c1, entry_last[entry]); ++c) {
+          p.position[0] += images.shift[entry];
+          for (Index c = std::max(c0, images.first[entry]); c <= std::min(c1, images.last[entry]); ++c) {
             const double cell_lo = lo0 + double(c) * edge0;
             const double d = std::max({0.0, cell_lo - p.position[0], p.position[0] - (cell_lo + edge0)});
             if (d * d > p.reach2) continue;
