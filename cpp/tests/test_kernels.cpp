@@ -64,3 +64,39 @@ TEST_CASE("every catalogue kernel is zero beyond its support and df is the deriv
         any);
   }
 }
+
+TEST_CASE("column integrals: M4's in closed form, every kernel's over the image plane is 1") {
+  const sphcore::M4<double> m4;
+  // 2 int_0^2 f(t) dt = 3/2 through the centre; at s = h, 2 int_0^sqrt(3) (2 - q)^3 / 4 dt with
+  // q = sqrt(1 + t^2), from the closed forms of int q^k dt.
+  CHECK(m4.column<3>(0.0, 1.0) == doctest::Approx(1.5 / sphcore::pi).epsilon(1e-15));
+  const double t = std::sqrt(3.0), int_q = 0.5 * (2 * t + std::asinh(t)), int_q2 = t + t * t * t / 3;
+  const double int_q3 = t * (2 * t * t + 5) * 2 / 8 + 0.375 * std::asinh(t);
+  CHECK(m4.column<3>(1.0, 1.0) ==
+        doctest::Approx(2 * (8 * t - 12 * int_q + 6 * int_q2 - int_q3) / 4 / sphcore::pi).epsilon(1e-13));
+  CHECK(m4.column<3>(2.0, 1.0) == 0.0);
+  CHECK(m4.column<2>(0.5, 2.0) == doctest::Approx(m4.column<2>(0.25, 1.0) / 2).epsilon(1e-15));
+  CHECK_THROWS_AS(m4.column<1>(0.0, 1.0), std::invalid_argument);
+  for (const auto& info : sphcore::kernel_catalogue()) {
+    const sphcore::AnyKernel any = sphcore::make_kernel(info.name);
+    std::visit(
+        [&](const auto& k) {
+          CAPTURE(std::string(info.name));
+          const double R = double(k.radius());
+          // 2 pi int_0^R F(s) s ds in 3 D and 2 int_0^R F(s) ds in 2 D, on fine panels graded
+          // towards the centre (where the column of a kernel with a cusp is not smooth) and
+          // towards the edge (where that of a kernel with an edge jump falls as sqrt(R - s)).
+          std::vector<double> breaks{0.0};
+          for (double s = 1e-6 * R; s < 0.5 * R; s *= 1.25) breaks.push_back(s);
+          for (double gap = 0.5 * R; gap > 1e-14 * R; gap /= 1.25) breaks.push_back(R - gap);
+          breaks.push_back(R);
+          const double plane = sphcore::detail::composite_gauss_legendre(
+              [&](double s) { return 2 * sphcore::pi * s * k.template column<3>(s, 1.0); }, breaks);
+          const double line = sphcore::detail::composite_gauss_legendre(
+              [&](double s) { return 2 * k.template column<2>(s, 1.0); }, breaks);
+          CHECK(plane == doctest::Approx(1.0).epsilon(1e-11));
+          CHECK(line == doctest::Approx(1.0).epsilon(1e-11));
+        },
+        any);
+  }
+}

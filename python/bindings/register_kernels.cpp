@@ -160,6 +160,7 @@ void register_kernels(py::module_& m) {
       .def("d2Wdr2", SPHCORE_BINARY(d2Wdr2), py::arg("r"), py::arg("h"), py::arg("dim"))
       .def("dWdh", SPHCORE_BINARY(dWdh), py::arg("r"), py::arg("h"), py::arg("dim"))
       .def("laplacianW", SPHCORE_BINARY(laplacianW), py::arg("r"), py::arg("h"), py::arg("dim"))
+      .def("column", SPHCORE_BINARY(column), py::arg("s"), py::arg("h"), py::arg("dim"))
       .def(
           "gradW",
           [](const PyKernel& k, const DoubleArray& dx, const DoubleArray& h) { return grad_w(k.kernel, dx, h); },

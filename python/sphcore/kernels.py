@@ -397,11 +397,12 @@ class Kernel:
         r: ArrayLike,
         h: ArrayLike,
         dim: int,
+        name: str = "r",
     ) -> ArrayOrFloat:
         dim = require_dim(dim)
-        rr = require_nonnegative("r", as_float_array("r", r))
+        rr = require_nonnegative(name, as_float_array(name, r))
         hh = _require_h(h)
-        rb, hb = broadcast(("r", "h"), rr, hh)
+        rb, hb = broadcast((name, "h"), rr, hh)
         return _scalar_or_array(method(rb, hb, dim), rb)
 
     def W(self, r: ArrayLike, h: ArrayLike, dim: int) -> ArrayOrFloat:
@@ -593,6 +594,67 @@ class Kernel:
         -9.0
         """
         return self._radial(self._compiled.laplacianW, r, h, dim)
+
+    def column(self, s: ArrayLike, h: ArrayLike, dim: int = 3) -> ArrayOrFloat:
+        r"""The column integral of W: W integrated along a line passing at distance ``s``.
+
+        This is what a particle adds to a projected image (per unit of its :math:`V_j A_j`):
+        the integral of W through the ``dim``-dimensional kernel along a straight line whose
+        closest approach to the kernel's centre is ``s``.
+
+        Parameters
+        ----------
+        s : array_like
+            Distances of the line from the centre, >= 0, any shape.
+        h : array_like
+            Smoothing lengths in [1e-100, 1e100], broadcast against ``s``.
+        dim : int, optional
+            The dimension of the kernel integrated, 2 or 3 (default 3: projections of 3-D
+            data onto a plane).
+
+        Returns
+        -------
+        float or ndarray
+            The column integral, in units of 1 / length^(dim - 1); 0 for s > radius * h;
+            a float when ``s`` and ``h`` are scalars.
+
+        Raises
+        ------
+        ValueError
+            If ``s`` is negative or not finite, ``h`` is not finite and in [1e-100, 1e100], the
+            shapes do not broadcast, or ``dim`` is not 2 or 3.
+        TypeError
+            If an argument is not numeric.
+
+        Notes
+        -----
+        .. math::
+
+            F(s, h) = \int_{-\infty}^{\infty} W\big(\sqrt{s^2 + t^2}, h\big)\, dt
+            = \frac{\sigma_D}{h^{D-1}}\, g(s / h), \qquad
+            g(u) = 2 \int_0^{\sqrt{R^2 - u^2}} f\big(\sqrt{u^2 + t^2}\big)\, dt
+
+        g is computed from the kernel's own f, for every kernel alike, by Gauss-Legendre
+        quadrature on the pieces the line cuts through the kernel's quadrature panels (a
+        piecewise polynomial kernel's pieces whole; the edge jump of W_eps is included), graded
+        towards t = 0 when the line passes close to the centre. The result is accurate to about
+        1e-14 of the central column F(0, h); over the plane it integrates to 1 (to 1e-14 for the
+        piecewise polynomial kernels).
+
+        Examples
+        --------
+        >>> k = sphcore.kernel("m4")
+        >>> round(k.column(0.0, 1.0) * np.pi, 12)        # 2 int_0^2 f(t) dt = 3/2, sigma_3 = 1/pi
+        1.5
+        >>> round(k.column(0.0, 0.5) / k.column(0.0, 1.0), 12)   # scales as h^-(D-1)
+        4.0
+        >>> float(k.column(2.5, 1.0))
+        0.0
+        """
+        dim = require_dim(dim)
+        if dim == 1:
+            raise ValueError("`dim` must be 2 or 3 for a column integral, got 1")
+        return self._radial(self._compiled.column, s, h, dim, name="s")
 
     def gradW(self, dx: ArrayLike, h: ArrayLike) -> FloatArray:
         r"""Gradient of W with respect to ``dx``, in the dimension of ``dx``.

@@ -173,6 +173,61 @@ class KernelBase {
     return out;
   }
 
+  /// The column integral of W along a line that passes the kernel's centre at distance s, in D
+  /// (2 or 3) dimensions: int W(sqrt(s^2 + t^2), h) dt = sigma_D / h^(D-1) g(s / h), with the
+  /// column shape g of column_shape(); 0 for s > radius * h. With D = 3 it is what a particle
+  /// adds to a projected image per unit of its V A; over the plane it integrates to 1.
+  template <int D>
+  Scalar column(Scalar s, Scalar h) const {
+    static_assert(D >= 1 && D <= 3, "column integrals are defined in 1 to 3 dimensions");
+    if constexpr (D == 1) {
+      throw std::invalid_argument("column integrals need dim 2 or 3, got 1");
+    } else {
+      const Scalar u = s / h;
+      if (!(u <= Derived::radius())) return 0;
+      return detail::times_inverse_power<D - 1>(Scalar(double(sigma_[D - 1]) * column_shape(double(u), D)), h);
+    }
+  }
+
+  /// The column shape g(u) = int f(sqrt(u^2 + t^2)) dt over the line, u >= 0, in the dim (2 or 3)
+  /// dimensional form of f: twice the integral over t in [0, sqrt(R^2 - u^2)], by 24-point
+  /// Gauss-Legendre on panels in t whose breaks are where the line crosses a quadrature panel
+  /// of q (each piece of a piecewise polynomial kernel whole, and its edge jump, as W_eps has,
+  /// at the end). q = sqrt(u^2 + t^2) has branch points at t = +-iu, so for u small beside the
+  /// first piece the panels are graded geometrically towards t = 0 (u, 2u, 4u, ... ); at u = 0
+  /// q = t and the pieces are polynomial again. Relative accuracy ~1e-14.
+  double column_shape(double u, int dim) const {
+    if (dim != 2 && dim != 3)
+      throw std::invalid_argument("column integrals need dim 2 or 3, got " + std::to_string(dim));
+    if (!(u >= 0)) throw std::invalid_argument("column_shape needs u >= 0, got " + detail::format_number(u));
+    return dispatch(dim, [&](auto d) {
+      constexpr int D = decltype(d)::value;
+      const double R = double(Derived::radius());
+      if (!(u < R)) return 0.0;
+      // t where the line at distance u reaches q (q >= u), without cancellation near q = u.
+      auto t_at = [&](double q) { return std::sqrt((q - u) * (q + u)); };
+      const std::vector<double> qs = self().panels();
+      std::vector<double> breaks{0.0};
+      double first = t_at(R);
+      for (const double q : qs)
+        if (q > u && q < R) {
+          first = t_at(q);
+          break;
+        }
+      // Grading: the panels [0, a], [a, 2a], ... up to the first break, a at least u (the branch
+      // points' distance from the line) and no less than 1e-9 of the first break, below which
+      // the kink of q near t = 0 weighs less than rounding.
+      if (u > 0)
+        for (double a = std::max(u, 1e-9 * first); a < 0.5 * first; a *= 2) breaks.push_back(a);
+      for (const double q : qs)
+        if (q > u && q < R) breaks.push_back(t_at(q));
+      breaks.push_back(t_at(R));
+      const double u2 = u * u;
+      return 2.0 * detail::composite_gauss_legendre(
+                       [&](double t) { return double(self().template f<D>(Scalar(std::sqrt(u2 + t * t)))); }, breaks);
+    });
+  }
+
   // Runtime-dimension forms, for callers that choose D at run time.
   Scalar f(Scalar q, int dim) const {
     return dispatch(dim, [&](auto d) { return self().template f<decltype(d)::value>(q); });
