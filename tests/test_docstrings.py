@@ -26,6 +26,7 @@ MODULES = [
     "sphcore._interpolation",
     "sphcore._interpolator",
     "sphcore._particles",
+    "sphcore._slices",
     "sphcore._vector_calculus",
     "sphcore.kernels",
 ]

@@ -18,6 +18,7 @@ import numpy as np
 import sphcore
 
 x = np.zeros((3, 2))
+x3 = np.zeros((3, 3))
 V = np.ones(3)
 flag = bool(np.random.rand() > 0.5)
 interp = sphcore.Interpolator(x, 0.1)
@@ -28,10 +29,13 @@ reveal_type(sphcore.divergence(x, x, 0.1, x, volumes=V))  # plain
 reveal_type(sphcore.to_grid(x, x[:, 0], 0.1, [(0, 1), (0, 1)], (4, 4), volumes=V))  # plain
 reveal_type(interp.interpolate(x[:, 0], volumes=V))  # plain
 reveal_type(interp.curl(x, volumes=V))  # plain
+reveal_type(sphcore.slice(x3, V, 0.1, [0, 0, 0], [1, 0, 0], [0, 1, 0], [(0, 1)] * 2, (4, 4)))  # plain
+reveal_type(sphcore.line(x, x[:, 0], 0.1, [0, 0], [1, 1], 8, volumes=V))  # plain
 reveal_type(sphcore.interpolate(x, x[:, 0], 0.1, x, volumes=V, diagnostics=True))  # tuple
 reveal_type(sphcore.curl(x, x, 0.1, x, volumes=V, diagnostics=True))  # tuple
 reveal_type(interp.density(1.0, diagnostics=True))  # tuple
 reveal_type(interp.gradient(x[:, 0], volumes=V, diagnostics=True))  # tuple
+reveal_type(interp.line(x[:, 0], [0, 0], [1, 1], 8, volumes=V, diagnostics=True))  # tuple
 reveal_type(sphcore.gradient(x, x[:, 0], 0.1, x, volumes=V, diagnostics=flag))  # either
 """
 
@@ -51,6 +55,7 @@ def test_return_types_follow_the_diagnostics_flag(tmp_path: Path) -> None:
     assert len(notes) == len(expected), result.stdout + result.stderr
     for note, kind in zip(notes, expected):
         revealed = note.split("Revealed type is ", 1)[1]
+        assert revealed != '"Any"', note  # a name mypy cannot find (an error above) is Any
         assert "Any]" not in revealed.replace("tuple[Any, ...]", ""), note
         is_tuple = revealed.startswith('"tuple[') and "Diagnostics" in revealed
         either = " | tuple[" in revealed

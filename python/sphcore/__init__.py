@@ -3,9 +3,9 @@
 Kernels: :func:`kernel` (by name; :func:`kernel_names` lists them) gives a :class:`Kernel` with
 ``W``, its derivatives and gradients, each exactly normalised in 1, 2 and 3 dimensions.
 Interpolation of particle fields: :func:`interpolate`, :func:`gradient`, :func:`density`,
-:func:`divergence`, :func:`curl`, :func:`to_grid`, or an :class:`Interpolator` that bins the
-particles once. The study of the paper's claims is :mod:`sphcore.analysis.study`
-(``sphcore report``).
+:func:`divergence`, :func:`curl`, :func:`to_grid`, :func:`slice`, :func:`line`, or an
+:class:`Interpolator` that bins the particles once. The study of the paper's claims is
+:mod:`sphcore.analysis.study` (``sphcore report``).
 
 Examples
 --------
@@ -30,6 +30,10 @@ from ._interpolation import (
     gradient,
     grid_points,
     interpolate,
+    line,
+    line_points,
+    slice,
+    slice_points,
     to_grid,
 )
 from .kernels import Kernel, KernelSpec, kernel, kernel_catalogue, kernel_names
@@ -59,6 +63,10 @@ __all__ = [
     "kernel",
     "kernel_catalogue",
     "kernel_names",
+    "line",
+    "line_points",
+    "slice",
+    "slice_points",
     "to_grid",
     "vector_loops",
 ]

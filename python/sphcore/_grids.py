@@ -28,7 +28,16 @@ from ._validation import (
 __all__ = ["Gridding", "grid_points", "to_grid"]
 
 
-def _grid_spec(bounds: Any, shape: Any, dim: int | None = None) -> tuple[FloatArray, tuple[int, ...]]:
+def _grid_spec(
+    bounds: Any,
+    shape: Any,
+    dim: int | None = None,
+    *,
+    bounds_name: str = "bounds",
+    like: str = "like `positions`",
+) -> tuple[FloatArray, tuple[int, ...]]:
+    """Checked ``(lo, hi)`` per axis, shape (D, 2), and cell counts; `bounds_name` and `like` (where
+    `dim` comes from) word the messages for the extent of a slice."""
     try:
         counts = tuple(shape)
     except TypeError:
@@ -36,21 +45,32 @@ def _grid_spec(bounds: Any, shape: Any, dim: int | None = None) -> tuple[FloatAr
             f"`shape` must be a sequence of integers, got {type(shape).__name__} {shape!r}"
         ) from None
     if len(counts) not in (1, 2, 3) or (dim is not None and len(counts) != dim):
-        want = f"{dim} entries like `positions`" if dim is not None else "1, 2 or 3 entries"
+        want = f"{dim} entries {like}" if dim is not None else "1, 2 or 3 entries"
         raise ValueError(f"`shape` must have {want}, got {counts!r}")
     for axis, count in enumerate(counts):
         if isinstance(count, bool) or not isinstance(count, (int, np.integer)):
             raise TypeError(f"`shape` entries must be integers >= 1, got {count!r} for axis {axis}")
         if count < 1:
             raise ValueError(f"`shape` entries must be integers >= 1, got {count!r} for axis {axis}")
-    box = as_float_array("bounds", bounds)
+    box = as_float_array(bounds_name, bounds)
     if box.shape != (len(counts), 2):
         raise ValueError(
-            f"`bounds` must have shape ({len(counts)}, 2) (one (lo, hi) per axis of `shape`), got {box.shape}"
+            f"`{bounds_name}` must have shape ({len(counts)}, 2) (one (lo, hi) per axis of `shape`), "
+            f"got {box.shape}"
         )
     if not np.all(np.isfinite(box)) or np.any(box[:, 1] <= box[:, 0]):
-        raise ValueError(f"`bounds` must be finite with lo < hi on every axis, got {box.tolist()}")
+        raise ValueError(f"`{bounds_name}` must be finite with lo < hi on every axis, got {box.tolist()}")
     return box, tuple(int(c) for c in counts)
+
+
+def _cell_centres(lo: Any, hi: Any, count: int) -> FloatArray:
+    """The centres of `count` equal cells from `lo` to `hi`, ``lo + (i + 1/2) (hi - lo) / count``,
+    shape (count,) for numbers and (count, D) for points of shape (D,) (a segment, each coordinate
+    spaced as a grid axis is)."""
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    steps = (np.arange(count) + 0.5).reshape((count,) + (1,) * lo.ndim)
+    centres: FloatArray = lo + steps * ((hi - lo) / count)
+    return centres
 
 
 def grid_points(bounds: ArrayLike, shape: Sequence[int]) -> FloatArray:
@@ -92,7 +112,7 @@ def grid_points(bounds: ArrayLike, shape: Sequence[int]) -> FloatArray:
     """
     box, counts = _grid_spec(bounds, shape)
     require_grid_size(counts, 8 * 3 * len(counts))  # the coordinates, while they are made and stacked
-    axes = [lo + (np.arange(count) + 0.5) * ((hi - lo) / count) for (lo, hi), count in zip(box, counts)]
+    axes = [_cell_centres(lo, hi, count) for (lo, hi), count in zip(box, counts)]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.ascontiguousarray(np.stack([m.reshape(-1) for m in mesh], axis=1))
 

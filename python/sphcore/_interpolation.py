@@ -1,6 +1,7 @@
 """SPH summation interpolation of particle fields at arbitrary points, one call at a time:
 :func:`interpolate`, :func:`gradient` and :func:`density` here, and :func:`divergence`,
-:func:`curl` (``_vector_calculus``), :func:`to_grid` and :func:`grid_points` (``_grids``)
+:func:`curl` (``_vector_calculus``), :func:`to_grid` and :func:`grid_points` (``_grids``),
+:func:`slice`, :func:`line`, :func:`slice_points` and :func:`line_points` (``_slices``)
 imported beside them, so that every function can be imported from this module. Each builds an
 :class:`~sphcore.Interpolator` (module ``_interpolator``, where the options are described) for
 the call.
@@ -21,6 +22,7 @@ from ._interpolator import (
     WithDiagnostics,
     grid_points,
 )
+from ._slices import line, line_points, slice, slice_points
 from ._validation import FloatArray
 from ._vector_calculus import curl, divergence
 
@@ -33,6 +35,10 @@ __all__ = [
     "gradient",
     "grid_points",
     "interpolate",
+    "line",
+    "line_points",
+    "slice",
+    "slice_points",
     "to_grid",
 ]
 

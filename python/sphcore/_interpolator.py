@@ -9,6 +9,7 @@ The class is put together from one module per topic:
 * ``_interpolator`` (here): ``interpolate``, ``gradient`` and ``density``;
 * ``_vector_calculus``: ``divergence`` and ``curl``, with the one-call functions;
 * ``_grids``: ``to_grid`` and :func:`grid_points`, with the one-call ``to_grid``;
+* ``_slices``: ``slice`` and ``line``, with the one-call functions and their points;
 * ``_diagnostics``: :class:`Diagnostics`.
 
 The one-call ``interpolate``, ``gradient`` and ``density`` are in ``_interpolation``, which also
@@ -60,6 +61,7 @@ from ._core import Correction
 from ._diagnostics import Diagnostics, WithDiagnostics
 from ._grids import Gridding, grid_points
 from ._particles import BoxLike, KernelLike, _columns
+from ._slices import Sectioning
 from ._validation import (
     FloatArray,
     require_correction,
@@ -72,7 +74,7 @@ from ._vector_calculus import VectorCalculus
 __all__ = ["BoxLike", "Diagnostics", "Interpolator", "KernelLike", "WithDiagnostics", "grid_points"]
 
 
-class Interpolator(VectorCalculus, Gridding):
+class Interpolator(VectorCalculus, Gridding, Sectioning):
     r"""Particles binned once (a uniform cell grid), then any number of summations on them.
 
     Parameters
@@ -105,7 +107,8 @@ class Interpolator(VectorCalculus, Gridding):
 
     See Also
     --------
-    interpolate, gradient, density, to_grid : the same sums in one call, binning included.
+    interpolate, gradient, density, to_grid, slice, line : the same sums in one call, binning
+        included.
 
     Notes
     -----
@@ -117,7 +120,9 @@ class Interpolator(VectorCalculus, Gridding):
         A(\mathbf{y}) = \sum_j V_j A_j W(\mathbf{y} - \mathbf{x}_j, h), \qquad
         \nabla A(\mathbf{y}) = \sum_j V_j A_j \nabla W(\mathbf{y} - \mathbf{x}_j, h).
 
-    Every method takes ``at`` of shape (M, D), or ``None`` for the particles themselves.
+    The methods at points take ``at`` of shape (M, D), or ``None`` for the particles
+    themselves; ``to_grid``, ``slice`` and ``line`` make their points from a grid, a plane or a
+    segment.
     Results are bit-identical for any number of workers. An Interpolator is immutable, and its
     methods may be called from several threads at once.
 

@@ -173,17 +173,75 @@ def require_h_ratio(smallest: float, largest: float, what: str) -> None:
         )
 
 
-def require_grid_size(shape: tuple[int, ...], bytes_per_point: int) -> int:
-    """The point count of a grid, when the grid's arrays fit this machine's memory."""
+def require_grid_size(
+    shape: tuple[int, ...], bytes_per_point: int, *, name: str = "shape", given: Any = None
+) -> int:
+    """The point count of a grid, when the grid's arrays fit this machine's memory.
+
+    The message names the argument `name` and echoes `given` (default `shape`), for counts that
+    are not called ``shape`` (the ``n`` points of a line)."""
     points = math.prod(shape)
     needed = points * bytes_per_point
     limit = physical_memory()
     if needed > limit:
         raise ValueError(
-            f"`shape` {shape} has {points:.3g} points and would need {needed:.3g} bytes, more than this "
-            f"machine's memory ({limit:.3g} bytes)"
+            f"`{name}` {shape if given is None else given!r} has {points:.3g} points and would need "
+            f"{needed:.3g} bytes, more than this machine's memory ({limit:.3g} bytes)"
         )
     return points
+
+
+def require_count(name: str, value: Any) -> int:
+    """A number of points: an integer >= 1 (not a bool, nor a float such as 10.0)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"`{name}` must be an integer >= 1, got {_describe(value)}")
+    if int(value) < 1:
+        raise ValueError(f"`{name}` must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def require_coordinates(name: str, value: Any, dim: int, like: str) -> FloatArray:
+    """One point or direction: a finite array of shape (dim,); `like` says where dim comes from."""
+    array = as_float_array(name, value)
+    if array.shape != (dim,):
+        shown = f": {array.tolist()!r}" if 0 < array.size <= 9 else ""
+        raise ValueError(f"`{name}` must have {dim} coordinates {like}, got shape {array.shape}{shown}")
+    return require_finite(name, array)
+
+
+#: How far from orthonormal two in-plane directions may be: |e| - 1 and e1 . e2 to this, so
+#: vectors typed to ten digits or built by rotations pass, and the plane's points are still
+#: ``origin + u e1 + v e2`` with the vectors as given (they are not renormalised).
+ORTHONORMAL_TOLERANCE = 1e-10
+
+
+def require_orthonormal(names: tuple[str, str], a: FloatArray, b: FloatArray) -> None:
+    """Two finite 3-vectors that are unit vectors and orthogonal, to ORTHONORMAL_TOLERANCE;
+    parallel ones (which span no plane) are named as such, whatever their lengths."""
+    norms = (math.hypot(*a), math.hypot(*b))  # hypot: no overflow or underflow on the way
+    for name, vector, norm in zip(names, (a, b), norms):
+        if not 0.0 < norm < math.inf:
+            raise ValueError(f"`{name}` must be a unit vector, got {vector.tolist()!r} of length {norm!r}")
+    # The sine of the angle between them from the cross product, which (unlike 1 - cos^2) keeps
+    # its precision for nearly parallel vectors.
+    if math.hypot(*np.cross(a / norms[0], b / norms[1])) <= ORTHONORMAL_TOLERANCE:
+        raise ValueError(
+            f"`{names[0]}` and `{names[1]}` must span a plane, got parallel vectors {a.tolist()!r} and "
+            f"{b.tolist()!r}"
+        )
+    for name, vector, norm in zip(names, (a, b), norms):
+        if abs(norm - 1.0) > ORTHONORMAL_TOLERANCE:
+            raise ValueError(
+                f"`{name}` must be a unit vector (length 1 to {ORTHONORMAL_TOLERANCE:g}), got "
+                f"{vector.tolist()!r} of length {norm!r}"
+            )
+    dot = float(np.dot(a, b))
+    if abs(dot) > ORTHONORMAL_TOLERANCE:
+        raise ValueError(
+            f"`{names[0]}` and `{names[1]}` must be orthogonal ({names[0]} . {names[1]} = 0 to "
+            f"{ORTHONORMAL_TOLERANCE:g}), got {a.tolist()!r} and {b.tolist()!r} with {names[0]} . "
+            f"{names[1]} = {dot!r}"
+        )
 
 
 def physical_memory() -> int:
