@@ -97,3 +97,24 @@ def test_neighbour_structure_built_on_any_workers_gives_identical_results(cluste
         first = call(built[0])
         for other in built[1:]:
             np.testing.assert_array_equal(call(other), first)
+
+
+def test_one_call_functions_identical_for_any_workers(clustered):
+    """The one-call functions build their neighbour grid on the call's workers too."""
+    x, h, f, v = clustered
+    at = np.random.default_rng(5).uniform(0.0, 1.0, (2000, 3))
+    vectors = np.stack([f, x[:, 0], x[:, 1] * x[:, 2]], axis=1)
+    plane = dict(origin=[0.5, 0.5, 0.5], e1=[1.0, 0.0, 0.0], e2=[0.0, 0.6, 0.8], extent=[(-0.4, 0.4)] * 2)
+    for call in (
+        lambda w: sphcore.interpolate(x, f, h, at, volumes=v, workers=w),
+        lambda w: sphcore.gradient(x, f, h, at, volumes=v, workers=w),
+        lambda w: sphcore.density(x, v, h, workers=w),
+        lambda w: sphcore.divergence(x, vectors, h, at, volumes=v, workers=w),
+        lambda w: sphcore.curl(x, vectors, h, at, volumes=v, workers=w),
+        lambda w: sphcore.to_grid(x, f, h, [(0.0, 1.0)] * 3, (12, 10, 8), volumes=v, workers=w),
+        lambda w: sphcore.slice(x, f, h, **plane, shape=(20, 16), volumes=v, workers=w),
+        lambda w: sphcore.line(x, f, h, [0.1, 0.2, 0.3], [0.9, 0.7, 0.5], 50, volumes=v, workers=w),
+    ):
+        first = call(1)
+        for workers in (2, -1, None):
+            np.testing.assert_array_equal(call(workers), first)

@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, DTypeLike
 
 from ._core import SmoothingMode
 from ._diagnostics import WithDiagnostics
-from ._particles import BinnedParticles, BoxLike, KernelLike, _columns
+from ._particles import BinnedParticles, BoxLike, KernelLike, _columns, build_workers
 from ._validation import (
     FloatArray,
     as_float_array,
@@ -458,7 +458,9 @@ def to_grid(
     """
     from ._interpolator import Interpolator  # here: _interpolator imports this module
 
-    interp = Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode)
+    interp = Interpolator(
+        positions, h, kernel=kernel, box=box, h_mode=h_mode, workers=build_workers(options.get("workers"))
+    )
     result: FloatArray | WithDiagnostics = interp.to_grid(
         values, bounds, shape, method=method, dtype=dtype, **options
     )

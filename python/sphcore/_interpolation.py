@@ -22,6 +22,7 @@ from ._interpolator import (
     WithDiagnostics,
     grid_points,
 )
+from ._particles import build_workers
 from ._slices import line, line_points, slice, slice_points
 from ._validation import FloatArray
 from ._vector_calculus import curl, divergence
@@ -44,9 +45,10 @@ __all__ = [
 
 
 def _interpolator(
-    positions: ArrayLike, h: ArrayLike, kernel: KernelLike, box: BoxLike, h_mode: str
+    positions: ArrayLike, h: ArrayLike, kernel: KernelLike, box: BoxLike, h_mode: str, workers: int | None
 ) -> Interpolator:
-    return Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode)
+    # The one call's neighbour grid is built on its workers too (the same grid on any number).
+    return Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode, workers=build_workers(workers))
 
 
 @overload
@@ -241,7 +243,7 @@ def interpolate(
     >>> bool(np.all(diag.neighbours > 100))
     True
     """
-    return _interpolator(positions, h, kernel, box, h_mode).interpolate(
+    return _interpolator(positions, h, kernel, box, h_mode, workers).interpolate(
         values,
         at,
         volumes=volumes,
@@ -440,7 +442,7 @@ def gradient(
     >>> bool(np.all(np.abs(plain - [2, 1]) > 0.2))
     True
     """
-    return _interpolator(positions, h, kernel, box, h_mode).gradient(
+    return _interpolator(positions, h, kernel, box, h_mode, workers).gradient(
         values,
         at,
         volumes=volumes,
@@ -569,6 +571,6 @@ def density(
     >>> np.round(sphcore.density(x, 1e-3, 0.12, at=[[5.0, 5.0, 5.0]]), 6)   # far outside: empty
     array([0.])
     """
-    return _interpolator(positions, h, kernel, box, h_mode).density(
+    return _interpolator(positions, h, kernel, box, h_mode, workers).density(
         masses, at, h_query=h_query, diagnostics=diagnostics, workers=workers
     )

@@ -50,6 +50,12 @@ def _columns(fields: FloatArray) -> FloatArray:
     return np.ascontiguousarray(fields[:, None] if fields.ndim == 1 else fields)
 
 
+def build_workers(workers: Any) -> Any:
+    """The workers a one-call function builds its neighbour grid on: those of the call (the
+    grid is the same on any number), 1 when the call gives none (None)."""
+    return 1 if workers is None else workers
+
+
 def _available_threads() -> int:
     """Processors this process may run on."""
     try:

@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike
 
 from ._diagnostics import WithDiagnostics
 from ._grids import _cell_centres, _grid_spec
-from ._particles import BinnedParticles, BoxLike, KernelLike
+from ._particles import BinnedParticles, BoxLike, KernelLike, build_workers
 from ._validation import (
     FloatArray,
     as_float_array,
@@ -600,7 +600,9 @@ def slice(
     """
     from ._interpolator import Interpolator  # here: _interpolator imports this module
 
-    interp = Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode)
+    interp = Interpolator(
+        positions, h, kernel=kernel, box=box, h_mode=h_mode, workers=build_workers(options.get("workers"))
+    )
     result: FloatArray | WithDiagnostics = interp.slice(values, origin, e1, e2, extent, shape, **options)
     return result
 
@@ -744,6 +746,8 @@ def line(
     """
     from ._interpolator import Interpolator  # here: _interpolator imports this module
 
-    interp = Interpolator(positions, h, kernel=kernel, box=box, h_mode=h_mode)
+    interp = Interpolator(
+        positions, h, kernel=kernel, box=box, h_mode=h_mode, workers=build_workers(options.get("workers"))
+    )
     result: FloatArray | WithDiagnostics = interp.line(values, start, end, n, **options)
     return result

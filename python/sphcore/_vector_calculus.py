@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._diagnostics import WithDiagnostics
-from ._particles import BinnedParticles
+from ._particles import BinnedParticles, build_workers
 from ._validation import FloatArray, require_query_points, require_vectors
 
 __all__ = ["VectorCalculus", "curl", "divergence"]
@@ -271,7 +271,7 @@ def divergence(
     from ._interpolator import Interpolator  # here: _interpolator imports this module
 
     construct = {key: options.pop(key) for key in ("kernel", "box", "h_mode") if key in options}
-    interp = Interpolator(positions, h, **construct)
+    interp = Interpolator(positions, h, **construct, workers=build_workers(options.get("workers")))
     result: FloatArray | WithDiagnostics = interp.divergence(
         vectors, require_query_points("at", at, interp.dim), **options
     )
@@ -361,7 +361,7 @@ def curl(
     from ._interpolator import Interpolator  # here: _interpolator imports this module
 
     construct = {key: options.pop(key) for key in ("kernel", "box", "h_mode") if key in options}
-    interp = Interpolator(positions, h, **construct)
+    interp = Interpolator(positions, h, **construct, workers=build_workers(options.get("workers")))
     result: FloatArray | WithDiagnostics = interp.curl(
         vectors, require_query_points("at", at, interp.dim), **options
     )
