@@ -218,23 +218,23 @@ class Lorentzian : public KernelBase<Lorentzian<Scalar>, Scalar> {
 
   // With t = d / eps and g = 1 + t^2: f = c0 / g, df/dq = -c1 t / g^2, d2f/dq2 = -c2 (1 - 3t^2) / g^3,
   // c0 = 1 / (pi eps), c1 = c0 / eps, c2 = c1 / (2 eps); each division by g keeps the size in range.
+  // The value is formed first and the support tested after: the parameters are then read
+  // unconditionally and the pair loops over eight lanes vectorise (a read behind the test made
+  // them scalar); beyond the support the value (NaN at q = inf for the derivatives) is discarded.
   template <int D>
   Scalar f(Scalar q) const {
-    if (q > 2) return 0;
-    const Scalar t = q / Scalar(2 * eps_);
-    return Scalar(c0_) / (1 + t * t);
+    const Scalar t = q / Scalar(2 * eps_), value = Scalar(c0_) / (1 + t * t);
+    return q > 2 ? Scalar(0) : value;
   }
   template <int D>
   Scalar df(Scalar q) const {
-    if (q > 2) return 0;
-    const Scalar t = q / Scalar(2 * eps_), g = 1 + t * t;
-    return -Scalar(c1_) * (t / g) / g;
+    const Scalar t = q / Scalar(2 * eps_), g = 1 + t * t, value = -Scalar(c1_) * (t / g) / g;
+    return q > 2 ? Scalar(0) : value;
   }
   template <int D>
   Scalar d2f(Scalar q) const {
-    if (q > 2) return 0;
-    const Scalar t = q / Scalar(2 * eps_), g = 1 + t * t;
-    return -Scalar(c2_) * ((1 - 3 * t * t) / g) / g / g;
+    const Scalar t = q / Scalar(2 * eps_), g = 1 + t * t, value = -Scalar(c2_) * ((1 - 3 * t * t) / g) / g / g;
+    return q > 2 ? Scalar(0) : value;
   }
   double radial_integral(int dim) const {
     const double scale = std::pow(2.0, dim);  // dq q^(D-1) = 2^D dd d^(D-1)
