@@ -29,7 +29,11 @@ MODULES = [
     "sphcore._slices",
     "sphcore._vector_calculus",
     "sphcore.kernels",
+    "sphcore.plot",
 ]
+#: Modules whose examples draw with pyplot: run with matplotlib (skipped without it) on the Agg
+#: backend, so that no window opens, and their figures closed after.
+DRAWING = {"sphcore.plot"}
 FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 
 
@@ -43,7 +47,13 @@ def _run(tests: list[doctest.DocTest]) -> None:
 
 
 @pytest.mark.parametrize("name", MODULES)
-def test_examples_in_docstrings(name: str) -> None:
+def test_examples_in_docstrings(name: str, request: pytest.FixtureRequest) -> None:
+    if name in DRAWING:
+        matplotlib = pytest.importorskip("matplotlib")
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        request.addfinalizer(lambda: plt.close("all"))
     module = importlib.import_module(name)
     finder = doctest.DocTestFinder(exclude_empty=True)
     tests = finder.find(module, name, globs={"np": np, "sphcore": sphcore})

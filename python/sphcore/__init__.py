@@ -4,8 +4,9 @@ Kernels: :func:`kernel` (by name; :func:`kernel_names` lists them) gives a :clas
 ``W``, its derivatives and gradients, each exactly normalised in 1, 2 and 3 dimensions.
 Interpolation of particle fields: :func:`interpolate`, :func:`gradient`, :func:`density`,
 :func:`divergence`, :func:`curl`, :func:`to_grid`, :func:`slice`, :func:`line`, or an
-:class:`Interpolator` that bins the particles once. The study of the paper's claims is
-:mod:`sphcore.analysis.study` (``sphcore report``).
+:class:`Interpolator` that bins the particles once. Quick plots of slices, grids and lines with
+matplotlib: :mod:`sphcore.plot`. The study of the paper's claims is :mod:`sphcore.analysis.study`
+(``sphcore report``).
 
 Examples
 --------
@@ -21,6 +22,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from . import _core
+
+# sphcore.plot imports matplotlib only when one of its functions is called, so importing it here
+# costs nothing and makes `sphcore.plot.image` work after `import sphcore`, as an ordinary
+# attribute that type checkers and completion see (a lazy module __getattr__ would make a type
+# checker accept any misspelt sphcore.<name>). It is not in __all__: a module, not a function.
+from . import plot as plot
 from ._interpolation import (
     Diagnostics,
     Interpolator,
