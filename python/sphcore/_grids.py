@@ -126,6 +126,22 @@ class Gridding(BinnedParticles):
         # Interpolator.interpolate (overloaded on `diagnostics`), which the gathering path calls.
         interpolate: Callable[..., FloatArray | WithDiagnostics]
 
+    @staticmethod
+    def _gather_bytes(dim: int, nf: int) -> int:
+        """Bytes per point of a gather at points of `dim` coordinates for `nf` fields: the points
+        (several copies while they are made) and the result."""
+        return 8 * (3 * dim + 2 * nf + 3)
+
+    def _gather(
+        self, values: ArrayLike, points: FloatArray, shape: tuple[int, ...], options: dict[str, Any]
+    ) -> FloatArray | WithDiagnostics:
+        """interpolate at `points`, the values reshaped to `shape` (+ F), the diagnostics (if asked
+        for) left over the flattened points."""
+        out = self.interpolate(values, points, **options)
+        result, diag = out if isinstance(out, tuple) else (out, None)
+        result = result.reshape(shape + result.shape[1:])
+        return (result, diag) if diag is not None else result
+
     @overload
     def to_grid(
         self,
@@ -257,21 +273,11 @@ class Gridding(BinnedParticles):
         fields = require_fields("values", values, self.n)
         nf = 1 if fields.ndim == 1 else int(fields.shape[1])
         if method == "gather" or not scatter_ok or (method == "auto" and constant_h and not single):
-            # The grid's points (several copies while they are made) and the result.
-            require_grid_size(counts, 8 * (3 * self.dim + 2 * nf + 3))
-            out = self.interpolate(
-                values,
-                grid_points(box, counts),
-                volumes=volumes,
-                masses=masses,
-                densities=densities,
-                normalize=normalize,
-                workers=workers,
-                **options,
+            require_grid_size(counts, self._gather_bytes(self.dim, nf))
+            gathered = dict(
+                volumes=volumes, masses=masses, densities=densities, normalize=normalize, workers=workers
             )
-            result, diag = out if isinstance(out, tuple) else (out, None)
-            result = result.reshape(counts + result.shape[1:])
-            return (result, diag) if diag is not None else result
+            return self._gather(values, grid_points(box, counts), counts, {**gathered, **options})
         unknown = set(options) - {"correction", "h_query", "diagnostics", "max_condition"}
         if unknown:
             raise TypeError(f"to_grid() got unexpected keyword arguments {sorted(unknown)}")

@@ -74,7 +74,7 @@ from ._vector_calculus import VectorCalculus
 __all__ = ["BoxLike", "Diagnostics", "Interpolator", "KernelLike", "WithDiagnostics", "grid_points"]
 
 
-class Interpolator(VectorCalculus, Gridding, Sectioning):
+class Interpolator(VectorCalculus, Sectioning, Gridding):
     r"""Particles binned once (a uniform cell grid), then any number of summations on them.
 
     Parameters

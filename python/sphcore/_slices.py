@@ -11,15 +11,15 @@ plane, a line's points the centres of equal pieces of the segment.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any, Literal, overload
+from collections.abc import Sequence
+from typing import Any, Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ._diagnostics import WithDiagnostics
-from ._grids import _cell_centres, _grid_spec
-from ._particles import BinnedParticles, BoxLike, KernelLike, build_workers
+from ._grids import Gridding, _cell_centres, _grid_spec
+from ._particles import BoxLike, KernelLike, build_workers
 from ._validation import (
     FloatArray,
     as_float_array,
@@ -32,12 +32,6 @@ from ._validation import (
 )
 
 __all__ = ["Sectioning", "line", "line_points", "slice", "slice_points"]
-
-
-def _gather_bytes(dim: int, nf: int) -> int:
-    """Bytes per point of a gather at points of `dim` coordinates for `nf` fields, as to_grid's
-    gathering path counts them: the points (several copies while they are made) and the result."""
-    return 8 * (3 * dim + 2 * nf + 3)
 
 
 def _plane(
@@ -214,23 +208,9 @@ def line_points(start: ArrayLike, end: ArrayLike, n: int) -> FloatArray:
     return _segment_points(a, b, count)
 
 
-class Sectioning(BinnedParticles):
+class Sectioning(Gridding):
     """Slices and lines, :meth:`interpolate` at the pixel centres of a plane and at points along a
     segment; a base class of :class:`~sphcore.Interpolator`, which provides that method."""
-
-    if TYPE_CHECKING:
-        # Interpolator.interpolate (overloaded on `diagnostics`), which both methods call.
-        interpolate: Callable[..., FloatArray | WithDiagnostics]
-
-    def _gather(
-        self, values: ArrayLike, points: FloatArray, shape: tuple[int, ...], options: dict[str, Any]
-    ) -> FloatArray | WithDiagnostics:
-        """interpolate at `points`, the values reshaped to `shape` (+ F), the diagnostics (if asked
-        for) left over the flattened points, as to_grid leaves them."""
-        out = self.interpolate(values, points, **options)
-        result, diag = out if isinstance(out, tuple) else (out, None)
-        result = result.reshape(shape + result.shape[1:])
-        return (result, diag) if diag is not None else result
 
     @overload
     def slice(
@@ -335,7 +315,7 @@ class Sectioning(BinnedParticles):
         image = (counts[1], counts[0])
         fields = require_fields("values", values, self.n)
         nf = 1 if fields.ndim == 1 else int(fields.shape[1])
-        require_grid_size(counts, _gather_bytes(3, nf))  # before the points are made
+        require_grid_size(counts, self._gather_bytes(3, nf))  # before the points are made
         h_query = options.get("h_query")
         if h_query is not None:
             # One per pixel may come in the image's own shape; interpolate takes them flattened.
@@ -420,7 +400,7 @@ class Sectioning(BinnedParticles):
         a, b, count = _segment(start, end, n, self.dim)
         fields = require_fields("values", values, self.n)
         nf = 1 if fields.ndim == 1 else int(fields.shape[1])
-        require_grid_size((count,), _gather_bytes(self.dim, nf), name="n", given=count)
+        require_grid_size((count,), self._gather_bytes(self.dim, nf), name="n", given=count)
         return self._gather(fields, _segment_points(a, b, count), (count,), options)
 
 
