@@ -76,19 +76,28 @@ def kernel_make(**c):
     return sphcore.kernel(name, **a)
 
 
+def smoothing_lengths(**c):
+    a = {**BASE, **c}
+    a.pop("values"), a.pop("volumes"), a.pop("at"), a.pop("h")
+    a.setdefault("masses", V)
+    return sphcore.smoothing_lengths(a.pop("positions"), a.pop("masses"), **a)
+
+
 POINT_FUNCTIONS = [interpolate, gradient, density, divergence]
 ALL_SUMS = POINT_FUNCTIONS + [to_grid]
+#: The functions that take positions, a kernel and a box like the sums (without `h`).
+PARTICLE_FUNCTIONS = ALL_SUMS + [interpolator, smoothing_lengths]
 
 # (argument, bad value, exception, functions)
 BAD = [
-    ("positions", np.zeros((N, 4)), ValueError, ALL_SUMS + [interpolator]),
-    ("positions", np.zeros(N), ValueError, ALL_SUMS + [interpolator]),
-    ("positions", NAN_AT((N, D), 7) * X, ValueError, ALL_SUMS + [interpolator]),
-    ("positions", np.where(X > 0.5, np.inf, X), ValueError, ALL_SUMS + [interpolator]),
-    ("positions", np.full((N, D), "a"), TypeError, ALL_SUMS + [interpolator]),
-    ("positions", X > 0.5, TypeError, ALL_SUMS + [interpolator]),
-    ("positions", X + 0j, TypeError, ALL_SUMS + [interpolator]),
-    ("positions", "x", TypeError, ALL_SUMS + [interpolator]),
+    ("positions", np.zeros((N, 4)), ValueError, PARTICLE_FUNCTIONS),
+    ("positions", np.zeros(N), ValueError, PARTICLE_FUNCTIONS),
+    ("positions", NAN_AT((N, D), 7) * X, ValueError, PARTICLE_FUNCTIONS),
+    ("positions", np.where(X > 0.5, np.inf, X), ValueError, PARTICLE_FUNCTIONS),
+    ("positions", np.full((N, D), "a"), TypeError, PARTICLE_FUNCTIONS),
+    ("positions", X > 0.5, TypeError, PARTICLE_FUNCTIONS),
+    ("positions", X + 0j, TypeError, PARTICLE_FUNCTIONS),
+    ("positions", "x", TypeError, PARTICLE_FUNCTIONS),
     ("values", np.ones(N - 1), ValueError, [interpolate, gradient, to_grid]),
     ("values", np.ones((N, 2, 2)), ValueError, [interpolate, gradient, to_grid]),
     ("values", NAN_AT((N,), 3) * A, ValueError, [interpolate, gradient, to_grid]),
@@ -118,18 +127,18 @@ BAD = [
     ("volumes", V[:-1], ValueError, [interpolate, gradient, to_grid]),
     ("volumes", V > 0, TypeError, [interpolate, gradient, to_grid]),
     ("volumes", "V", TypeError, [interpolate, gradient, to_grid]),
-    ("masses", -V, ValueError, [density]),
-    ("masses", V[:3], ValueError, [density]),
-    ("masses", V > 0, TypeError, [density]),
-    ("masses", np.inf * V, ValueError, [density]),
-    ("kernel", "no_such_kernel", ValueError, ALL_SUMS + [interpolator, kernel_make]),
-    ("kernel", 3, TypeError, ALL_SUMS + [interpolator, kernel_make]),
-    ("box", -1.0, ValueError, ALL_SUMS + [interpolator]),
-    ("box", 0.0, ValueError, ALL_SUMS + [interpolator]),
-    ("box", np.nan, ValueError, ALL_SUMS + [interpolator]),
-    ("box", [1.0, 1.0], ValueError, ALL_SUMS + [interpolator]),
-    ("box", "cube", TypeError, ALL_SUMS + [interpolator]),
-    ("box", [1.0, True, 1.0], TypeError, ALL_SUMS + [interpolator]),
+    ("masses", -V, ValueError, [density, smoothing_lengths]),
+    ("masses", V[:3], ValueError, [density, smoothing_lengths]),
+    ("masses", V > 0, TypeError, [density, smoothing_lengths]),
+    ("masses", np.inf * V, ValueError, [density, smoothing_lengths]),
+    ("kernel", "no_such_kernel", ValueError, PARTICLE_FUNCTIONS + [kernel_make]),
+    ("kernel", 3, TypeError, PARTICLE_FUNCTIONS + [kernel_make]),
+    ("box", -1.0, ValueError, PARTICLE_FUNCTIONS),
+    ("box", 0.0, ValueError, PARTICLE_FUNCTIONS),
+    ("box", np.nan, ValueError, PARTICLE_FUNCTIONS),
+    ("box", [1.0, 1.0], ValueError, PARTICLE_FUNCTIONS),
+    ("box", "cube", TypeError, PARTICLE_FUNCTIONS),
+    ("box", [1.0, True, 1.0], TypeError, PARTICLE_FUNCTIONS),
     ("box", 0.3, ValueError, ALL_SUMS + [interpolator]),  # shorter than twice the support
     ("box", 0.5, ValueError, ALL_SUMS + [interpolator]),  # particles outside [0, L)
     ("h_mode", "nearest", ValueError, ALL_SUMS + [interpolator]),
@@ -146,12 +155,12 @@ BAD = [
     ("max_condition", np.nan, ValueError, [interpolate, gradient]),
     ("max_condition", "big", TypeError, [interpolate, gradient]),
     ("max_condition", True, TypeError, [interpolate, gradient]),
-    ("workers", 0, ValueError, ALL_SUMS + [interpolator]),
-    ("workers", -2, ValueError, ALL_SUMS + [interpolator]),
-    ("workers", 1.5, TypeError, ALL_SUMS + [interpolator]),
-    ("workers", "2", TypeError, ALL_SUMS + [interpolator]),
-    ("workers", True, TypeError, ALL_SUMS + [interpolator]),
-    ("workers", None, TypeError, [interpolator]),
+    ("workers", 0, ValueError, PARTICLE_FUNCTIONS),
+    ("workers", -2, ValueError, PARTICLE_FUNCTIONS),
+    ("workers", 1.5, TypeError, PARTICLE_FUNCTIONS),
+    ("workers", "2", TypeError, PARTICLE_FUNCTIONS),
+    ("workers", True, TypeError, PARTICLE_FUNCTIONS),
+    ("workers", None, TypeError, [interpolator, smoothing_lengths]),
     ("bounds", [(1, 0)] * D, ValueError, [to_grid, grid_points]),
     ("bounds", [(0, 0)] * D, ValueError, [to_grid, grid_points]),
     ("bounds", [(0, np.nan)] * D, ValueError, [to_grid, grid_points]),
@@ -182,6 +191,25 @@ BAD = [
     ("dim", 1.5, TypeError, [kernel_W]),
     ("dim", True, TypeError, [kernel_W]),
     ("dim", "3", TypeError, [kernel_W]),
+    ("eta", 0.0, ValueError, [smoothing_lengths]),
+    ("eta", -1.0, ValueError, [smoothing_lengths]),
+    ("eta", np.nan, ValueError, [smoothing_lengths]),
+    ("eta", 0.2, ValueError, [smoothing_lengths]),  # below (sigma_D f(0))^(1/D)
+    ("eta", "1.2", TypeError, [smoothing_lengths]),
+    ("eta", True, TypeError, [smoothing_lengths]),
+    ("n_neighbours", 0, ValueError, [smoothing_lengths]),
+    ("n_neighbours", N, ValueError, [smoothing_lengths]),
+    ("n_neighbours", 2.0, TypeError, [smoothing_lengths]),
+    ("n_neighbours", True, TypeError, [smoothing_lengths]),
+    ("tol", 0.0, ValueError, [smoothing_lengths]),
+    ("tol", 1.0, ValueError, [smoothing_lengths]),
+    ("tol", np.nan, ValueError, [smoothing_lengths]),
+    ("tol", "1e-8", TypeError, [smoothing_lengths]),
+    ("max_iterations", 0, ValueError, [smoothing_lengths]),
+    ("max_iterations", 10.0, TypeError, [smoothing_lengths]),
+    ("h_guess", -0.1, ValueError, [smoothing_lengths]),
+    ("h_guess", np.full(N - 1, 0.1), ValueError, [smoothing_lengths]),
+    ("h_guess", "small", TypeError, [smoothing_lengths]),
     ("eps", -0.1, ValueError, [kernel_make]),
     ("eps", 0.0, ValueError, [kernel_make]),
     ("eps", np.nan, ValueError, [kernel_make]),

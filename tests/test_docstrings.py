@@ -27,6 +27,7 @@ MODULES = [
     "sphcore._interpolator",
     "sphcore._particles",
     "sphcore._slices",
+    "sphcore._smoothing_lengths",
     "sphcore._vector_calculus",
     "sphcore.kernels",
     "sphcore.plot",

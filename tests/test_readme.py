@@ -6,7 +6,8 @@ inline ``sphcore.to_grid(...)`` example runs on the first block's particles and 
 ``interpolate`` at the grid's cell centres in the same periodic box, as the README says.
 
 To keep the suite fast, the code runs with the substitutions of ``SMALLER`` below, and only
-those: the study in 1D alone instead of 1D and 2D, and a 16^3 grid instead of 128^3.
+those: the study in 1D alone instead of 1D and 2D, a 16^3 grid instead of 128^3, and smoothing
+lengths of the first 5000 particles instead of all 100,000.
 """
 
 from __future__ import annotations
@@ -23,7 +24,11 @@ pytest.importorskip("sphcore")
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 #: (as written in the README, as run here); each must occur in the README.
-SMALLER = [("dims=(1, 2)", "dims=(1,)"), ("(128, 128, 128)", "(16, 16, 16)")]
+SMALLER = [
+    ("dims=(1, 2)", "dims=(1,)"),
+    ("(128, 128, 128)", "(16, 16, 16)"),
+    ("smoothing_lengths(x, m,", "smoothing_lengths(x[:5000], m[:5000],"),
+]
 
 
 def smaller(code: str) -> str:

@@ -4,7 +4,9 @@ Kernels: :func:`kernel` (by name; :func:`kernel_names` lists them) gives a :clas
 ``W``, its derivatives and gradients, each exactly normalised in 1, 2 and 3 dimensions.
 Interpolation of particle fields: :func:`interpolate`, :func:`gradient`, :func:`density`,
 :func:`divergence`, :func:`curl`, :func:`to_grid`, :func:`slice`, :func:`line`, or an
-:class:`Interpolator` that bins the particles once. Quick plots of slices, grids and lines with
+:class:`Interpolator` that bins the particles once; smoothing lengths from the particles
+themselves (self-consistent with the density, or from the k-th neighbour):
+:func:`smoothing_lengths`. Quick plots of slices, grids and lines with
 matplotlib: :mod:`sphcore.plot`. The study of the paper's claims is :mod:`sphcore.analysis.study`
 (``sphcore report``).
 
@@ -41,6 +43,7 @@ from ._interpolation import (
     line_points,
     slice,
     slice_points,
+    smoothing_lengths,
     to_grid,
 )
 from .kernels import Kernel, KernelSpec, kernel, kernel_catalogue, kernel_names
@@ -74,6 +77,7 @@ __all__ = [
     "line_points",
     "slice",
     "slice_points",
+    "smoothing_lengths",
     "to_grid",
     "vector_loops",
 ]

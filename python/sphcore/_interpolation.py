@@ -1,10 +1,10 @@
 """SPH summation interpolation of particle fields at arbitrary points, one call at a time:
 :func:`interpolate`, :func:`gradient` and :func:`density` here, and :func:`divergence`,
 :func:`curl` (``_vector_calculus``), :func:`to_grid` and :func:`grid_points` (``_grids``),
-:func:`slice`, :func:`line`, :func:`slice_points` and :func:`line_points` (``_slices``)
-imported beside them, so that every function can be imported from this module. Each builds an
-:class:`~sphcore.Interpolator` (module ``_interpolator``, where the options are described) for
-the call.
+:func:`slice`, :func:`line`, :func:`slice_points` and :func:`line_points` (``_slices``) and
+:func:`smoothing_lengths` (``_smoothing_lengths``) imported beside them, so that every function
+can be imported from this module. Each builds an :class:`~sphcore.Interpolator` (module
+``_interpolator``, where the options are described) for the call.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from ._interpolator import (
 )
 from ._particles import build_workers
 from ._slices import line, line_points, slice, slice_points
+from ._smoothing_lengths import smoothing_lengths
 from ._validation import FloatArray
 from ._vector_calculus import curl, divergence
 
@@ -40,6 +41,7 @@ __all__ = [
     "line_points",
     "slice",
     "slice_points",
+    "smoothing_lengths",
     "to_grid",
 ]
 

@@ -200,6 +200,29 @@ def require_count(name: str, value: Any) -> int:
     return int(value)
 
 
+def require_number(name: str, value: Any) -> float:
+    """One real number (not a bool, a string or an array)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"`{name}` must be a real number, got {_describe(value)}")
+    return float(value)
+
+
+def require_positive_number(name: str, value: Any) -> float:
+    """One real number, finite and > 0."""
+    number = require_number(name, value)
+    if not (math.isfinite(number) and number > 0):
+        raise ValueError(f"`{name}` must be finite and > 0, got {value!r}")
+    return number
+
+
+def require_fraction(name: str, value: Any, largest: float) -> float:
+    """One real number in (0, largest] (a relative tolerance)."""
+    number = require_number(name, value)
+    if not 0.0 < number <= largest:  # also rejects NaN
+        raise ValueError(f"`{name}` must be in (0, {largest:g}], got {value!r}")
+    return number
+
+
 def require_coordinates(name: str, value: Any, dim: int, like: str) -> FloatArray:
     """One point or direction: a finite array of shape (dim,); `like` says where dim comes from."""
     array = as_float_array(name, value)
