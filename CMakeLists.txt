@@ -79,6 +79,7 @@ if(SPHCORE_BUILD_PYTHON)
     python/bindings/module.cpp
     python/bindings/register_kernels.cpp
     python/bindings/register_interpolate.cpp
+    python/bindings/register_projection.cpp
     python/bindings/engine_1d.cpp
     python/bindings/engine_2d.cpp
     python/bindings/engine_3d.cpp)

@@ -7,7 +7,7 @@ inline ``sphcore.to_grid(...)`` example runs on the first block's particles and 
 
 To keep the suite fast, the code runs with the substitutions of ``SMALLER`` below, and only
 those: the study in 1D alone instead of 1D and 2D, a 16^3 grid instead of 128^3, and smoothing
-lengths of the first 5000 particles instead of all 100,000.
+lengths of the first 5000 particles instead of all 100,000, and 64^2 projections instead of 512^2.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ SMALLER = [
     ("dims=(1, 2)", "dims=(1,)"),
     ("(128, 128, 128)", "(16, 16, 16)"),
     ("smoothing_lengths(x, m,", "smoothing_lengths(x[:5000], m[:5000],"),
+    ("(512, 512)", "(64, 64)"),
 ]
 
 

@@ -6,7 +6,8 @@ find_package(doctest REQUIRED)
 find_package(OpenMP COMPONENTS CXX)
 
 add_executable(sphcore_tests main.cpp test_kernels.cpp test_search.cpp test_corrections.cpp test_lanes.cpp
-                              test_interpolate_1d.cpp test_interpolate_2d.cpp test_interpolate_3d.cpp)
+                              test_interpolate_1d.cpp test_interpolate_2d.cpp test_interpolate_3d.cpp
+                              test_projection.cpp)
 target_link_libraries(sphcore_tests PRIVATE sphcore::sphcore doctest::doctest)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(sphcore_tests PRIVATE OpenMP::OpenMP_CXX)

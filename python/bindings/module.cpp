@@ -8,6 +8,7 @@ namespace py = pybind11;
 
 void register_kernels(py::module_& m);
 void register_interpolate(py::module_& m);
+void register_projection(py::module_& m);
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "sphcore compiled core (private: import sphcore instead)";
@@ -23,4 +24,5 @@ PYBIND11_MODULE(_core, m) {
   m.attr("simd_available") = sphcore::simd_name(sphcore::detail::simd_available());
   register_kernels(m);
   register_interpolate(m);
+  register_projection(m);
 }

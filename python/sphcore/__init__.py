@@ -46,6 +46,7 @@ from ._interpolation import (
     smoothing_lengths,
     to_grid,
 )
+from ._projections import project
 from .kernels import Kernel, KernelSpec, kernel, kernel_catalogue, kernel_names
 
 __version__: str = _core.__version__
@@ -75,6 +76,7 @@ __all__ = [
     "kernel_names",
     "line",
     "line_points",
+    "project",
     "slice",
     "slice_points",
     "smoothing_lengths",

@@ -38,6 +38,20 @@ def kernel_catalogue() -> list[
     tuple[str, list[str], list[tuple[str, float, bool, str, float, float]], str]
 ]: ...
 def max_threads() -> int: ...
+def project(
+    kernel: Kernel,
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    h: NDArray[np.float64],
+    coefficients: NDArray[np.float64],
+    weights: NDArray[np.float64] | None,
+    lo: NDArray[np.float64],
+    spacing: NDArray[np.float64],
+    shape: NDArray[np.int64],
+    period: NDArray[np.float64],
+    method: str,
+    threads: int,
+) -> NDArray[np.float64]: ...
 
 class SmoothingMode:
     """Whose smoothing length a pair uses; the members are named as the facade's ``h_mode``."""

@@ -85,6 +85,34 @@ def _read_only(array: FloatArray) -> FloatArray:
     return array
 
 
+def particle_volumes(volumes: Any, masses: Any, densities: Any, n: int) -> FloatArray:
+    """The volumes V of n particles: `volumes`, or `masses` / `densities`; each finite and > 0,
+    one of the two forms and not both (the messages name the arguments)."""
+    if volumes is not None:
+        if masses is not None or densities is not None:
+            raise ValueError("give either `volumes`, or `masses` with `densities`, not both")
+        return require_positive("volumes", require_per_particle("volumes", volumes, n))
+    if masses is None or densities is None:
+        missing = (
+            "`densities`" if masses is not None else "`masses`" if densities is not None else "`volumes`"
+        )
+        raise ValueError(
+            f"{missing} missing: particle volumes are needed, as `volumes`, or as `masses` with `densities`"
+        )
+    m = require_positive("masses", require_per_particle("masses", masses, n))
+    rho = require_positive("densities", require_per_particle("densities", densities, n))
+    with np.errstate(over="ignore", under="ignore"):
+        volume = m / rho
+    bad = ~(np.isfinite(volume) & (volume > 0))
+    if bad.any():
+        index = int(np.argmax(bad))
+        raise ValueError(
+            f"`masses` / `densities` must be finite and > 0, got {m[index]!r} / {rho[index]!r} "
+            f"at index {index}"
+        )
+    return np.ascontiguousarray(volume)
+
+
 class BinnedParticles:
     """The particles binned once (a uniform cell grid), and the argument handling, scaling and
     engine call that every summation of :class:`~sphcore.Interpolator` shares (its base class;
@@ -229,31 +257,7 @@ class BinnedParticles:
     def _volumes(
         self, volumes: ArrayLike | None, masses: ArrayLike | None, densities: ArrayLike | None
     ) -> FloatArray:
-        n = self.n
-        if volumes is not None:
-            if masses is not None or densities is not None:
-                raise ValueError("give either `volumes`, or `masses` with `densities`, not both")
-            return require_positive("volumes", require_per_particle("volumes", volumes, n))
-        if masses is None or densities is None:
-            missing = (
-                "`densities`" if masses is not None else "`masses`" if densities is not None else "`volumes`"
-            )
-            raise ValueError(
-                f"{missing} missing: particle volumes are needed, as `volumes`, or as `masses` with "
-                "`densities`"
-            )
-        m = require_positive("masses", require_per_particle("masses", masses, n))
-        rho = require_positive("densities", require_per_particle("densities", densities, n))
-        with np.errstate(over="ignore", under="ignore"):
-            volume = m / rho
-        bad = ~(np.isfinite(volume) & (volume > 0))
-        if bad.any():
-            index = int(np.argmax(bad))
-            raise ValueError(
-                f"`masses` / `densities` must be finite and > 0, got {m[index]!r} / {rho[index]!r} "
-                f"at index {index}"
-            )
-        return np.ascontiguousarray(volume)
+        return particle_volumes(volumes, masses, densities, self.n)
 
     def _workers_of(self, workers: int | None) -> int:
         return self._workers if workers is None else require_workers(workers, _available_threads())

@@ -5,6 +5,7 @@
 #include "sphcore/interpolate.hpp"
 #include "sphcore/kernel_registry.hpp"
 #include "sphcore/kernels.hpp"
+#include "sphcore/projection.hpp"
 #include "sphcore/search/cell_grid.hpp"
 #include "sphcore/types.hpp"
 #include "sphcore/version.hpp"

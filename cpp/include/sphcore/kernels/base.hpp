@@ -202,30 +202,38 @@ class KernelBase {
     if (!(u >= 0)) throw std::invalid_argument("column_shape needs u >= 0, got " + detail::format_number(u));
     return dispatch(dim, [&](auto d) {
       constexpr int D = decltype(d)::value;
-      const double R = double(Derived::radius());
-      if (!(u < R)) return 0.0;
-      // t where the line at distance u reaches q (q >= u), without cancellation near q = u.
-      auto t_at = [&](double q) { return std::sqrt((q - u) * (q + u)); };
-      const std::vector<double> qs = self().panels();
-      std::vector<double> breaks{0.0};
-      double first = t_at(R);
-      for (const double q : qs)
-        if (q > u && q < R) {
-          first = t_at(q);
-          break;
-        }
-      // Grading: the panels [0, a], [a, 2a], ... up to the first break, a at least u (the branch
-      // points' distance from the line) and no less than 1e-9 of the first break, below which
-      // the kink of q near t = 0 weighs less than rounding.
-      if (u > 0)
-        for (double a = std::max(u, 1e-9 * first); a < 0.5 * first; a *= 2) breaks.push_back(a);
-      for (const double q : qs)
-        if (q > u && q < R) breaks.push_back(t_at(q));
-      breaks.push_back(t_at(R));
+      if (!(u < double(Derived::radius()))) return 0.0;
       const double u2 = u * u;
       return 2.0 * detail::composite_gauss_legendre(
-                       [&](double t) { return double(self().template f<D>(Scalar(std::sqrt(u2 + t * t)))); }, breaks);
+                       [&](double t) { return double(self().template f<D>(Scalar(std::sqrt(u2 + t * t)))); },
+                       column_breaks(u));
     });
+  }
+
+  /// The panels in t of the quadrature along a line at distance u < radius from the centre, t in
+  /// [0, sqrt(R^2 - u^2)]: breaks where the line crosses a quadrature panel of q, and below the
+  /// first one, geometric grading towards t = 0 (column_shape explains why).
+  std::vector<double> column_breaks(double u) const {
+    const double R = double(Derived::radius());
+    // t where the line at distance u reaches q (q >= u), without cancellation near q = u.
+    auto t_at = [&](double q) { return std::sqrt((q - u) * (q + u)); };
+    const std::vector<double> qs = self().panels();
+    std::vector<double> breaks{0.0};
+    double first = t_at(R);
+    for (const double q : qs)
+      if (q > u && q < R) {
+        first = t_at(q);
+        break;
+      }
+    // Grading: the panels [0, a], [a, 2a], ... up to the first break, a at least u (the branch
+    // points' distance from the line) and no less than 1e-9 of the first break, below which the
+    // kink of q near t = 0 weighs less than rounding.
+    if (u > 0)
+      for (double a = std::max(u, 1e-9 * first); a < 0.5 * first; a *= 2) breaks.push_back(a);
+    for (const double q : qs)
+      if (q > u && q < R) breaks.push_back(t_at(q));
+    breaks.push_back(t_at(R));
+    return breaks;
   }
 
   // Runtime-dimension forms, for callers that choose D at run time.

@@ -1,0 +1,251 @@
+// Projected images of 3-D particle data: the line-of-sight integral of a field through every
+// pixel of a regular image.
+//
+// The particles come with their coordinates in the image plane (x_j, y_j: the caller has
+// rotated them; the coordinate along the line of sight does not enter), a smoothing length h_j
+// and per field a coefficient c_j (V_j A_j, or w_j V_j A_j for a weighted image). The image is
+// nx by ny pixels from lo with the given spacing, stored row by row (row iy at y = lo_y + (iy +
+// 1/2) spacing_y), each pixel F values. Per pixel P:
+//   pencil  sum_j c_j F_j(pixel centre),   F_j(s) = int W(|s - x_j|, z; h_j) dz, the column
+//   pixel   sum_j c_j (1 / |P|) int_P F_j,  the column averaged over the pixel, exactly
+// F_j = F(|s - x_j| / h_j) / h_j^2 with the kernel's column F in units of h (imaging/columns.hpp).
+// The pixel image times the pixel area sums to sum_j c_j over every particle whose support lies
+// inside the image, at any h: what the pencil image loses or gains on particles smaller than a
+// pixel, the pixel image keeps. With `weights` (w_j V_j per particle) each pixel is divided by
+// the same sum of w_j V_j: a weighted mean along the line of sight, NaN where no particle
+// reaches. Periodic axes (period > 0) add each particle's images along x and y.
+//
+// Threads: each run of a few rows of pixels is one task, which visits the particles reaching it
+// in index order and writes its own rows, so images are bit-identical for any thread count.
+// should_stop() is polled between runs, as in interpolate.hpp.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include "sphcore/detail/counting_sort.hpp"
+#include "sphcore/engine/context.hpp"
+#include "sphcore/imaging/columns.hpp"
+#include "sphcore/types.hpp"
+
+namespace sphcore {
+
+enum class ProjectionMethod { pencil, pixel };
+
+/// The image: pixel (ix, iy) covers lo + [i, i + 1) spacing on each axis (x first).
+struct ImageGeometry {
+  std::array<double, 2> lo{};
+  std::array<double, 2> spacing{};
+  std::array<Index, 2> shape{};    // nx, ny
+  std::array<double, 2> period{};  // a periodic length along x, y; 0 on open axes
+};
+
+/// The particles of a projection: x, y and h (h_count 1 or n) of n particles, `fields`
+/// coefficients per particle (row-major n by fields), and weights (n, or null).
+struct ProjectedParticles {
+  const double* x = nullptr;
+  const double* y = nullptr;
+  const double* h = nullptr;
+  Index h_count = 1;
+  Index n = 0;
+  const double* coefficients = nullptr;
+  Index fields = 1;
+  const double* weights = nullptr;
+};
+
+namespace detail {
+
+// The particles' rows of the image: the range of rows (a row iy spans [lo + iy, lo + iy + 1)
+// spacing) within reach of each periodic image along y, for the pencil the rows whose centre is.
+template <class Emit>
+void rows_of(double y, double reach, const ImageGeometry& g, ProjectionMethod method, Emit&& emit) {
+  const double lo = g.lo[1], dy = g.spacing[1], L = g.period[1];
+  const Index ny = g.shape[1];
+  Index k_first = 0, k_last = 0;
+  if (L > 0) {
+    k_first = clamped_index(std::ceil((lo - reach - y) / L));
+    k_last = clamped_index(std::floor((lo + double(ny) * dy + reach - y) / L));
+  }
+  const double half = method == ProjectionMethod::pencil ? 0.5 : 0.0;
+  for (Index k = k_first; k <= k_last; ++k) {
+    const double shift = L > 0 ? double(k) * L : 0.0, c = y + shift;
+    const double from = (c - reach - lo) / dy - half, to = (c + reach - lo) / dy - half;
+    if (!(from <= double(ny - 1) + (1 - half) && to >= 0.0)) continue;
+    const Index i0 = from <= 0.0 ? 0 : (method == ProjectionMethod::pencil ? ceil_index(from) : floor_index(from));
+    const Index i1 = to >= double(ny - 1) ? ny - 1 : floor_index(to);
+    if (i0 <= i1) emit(shift, i0, i1);
+  }
+}
+
+// Rows of pixels a task owns: rows first..last, whose values start at `out` (nx * fields per
+// row) and sums at `sums` (nx per row, or null), with scratch room for two rows of edges.
+struct ImageRun {
+  Index first, last;
+  double* out;
+  double* sums;
+  double* below;  // nx values
+  double* above;  // nx values
+};
+
+// One particle image at (px, py) (its y image already chosen) added to the rows of `run`, over
+// its images along x.
+inline void project_run(const ColumnTables& tables, const ImageGeometry& g, ProjectionMethod method,
+                        const ImageRun& run, double px, double py, double h, const double* c, Index nf, double weight) {
+  const double R = tables.radius(), reach = R * h, inverse_h = 1 / h;
+  const double lo_x = g.lo[0], dx = g.spacing[0], L = g.period[0], lo_y = g.lo[1], dy = g.spacing[1];
+  const Index nx = g.shape[0];
+  Index k_first = 0, k_last = 0;
+  if (L > 0) {
+    k_first = clamped_index(std::ceil((lo_x - reach - px) / L));
+    k_last = clamped_index(std::floor((lo_x + double(nx) * dx + reach - px) / L));
+  }
+  auto add = [&](Index iy, Index ix, double amount) {
+    double* out = run.out + ((iy - run.first) * nx + ix) * nf;
+    for (Index f = 0; f < nf; ++f) out[f] += c[f] * amount;
+    if (run.sums) run.sums[(iy - run.first) * nx + ix] += weight * amount;
+  };
+  // The run's rows that the support reaches.
+  const Index r0 = std::max(run.first, clamped_index(std::floor((py - reach - lo_y) / dy)));
+  const Index r1 = std::min(run.last, clamped_index(std::floor((py + reach - lo_y) / dy)));
+  if (method == ProjectionMethod::pencil) {
+    const double scale = inverse_h * inverse_h;
+    for (Index iy = r0; iy <= r1; ++iy) {
+      const double v = lo_y + (double(iy) + 0.5) * dy - py;
+      const double remaining = reach * reach * (1 + 1e-12) - v * v;
+      if (remaining < 0) continue;
+      const double extent = std::sqrt(remaining), v2 = v * v * scale;
+      for (Index k = k_first; k <= k_last; ++k) {
+        const double x = px + (L > 0 ? double(k) * L : 0.0);
+        const double from = (x - extent - lo_x) / dx - 0.5, to = (x + extent - lo_x) / dx - 0.5;
+        if (!(from <= double(nx - 1) && to >= 0.0)) continue;
+        const Index i0 = from <= 0.0 ? 0 : ceil_index(from), i1 = to >= double(nx - 1) ? nx - 1 : floor_index(to);
+        for (Index ix = i0; ix <= i1; ++ix) {
+          const double u = (lo_x + (double(ix) + 0.5) * dx - x) * inverse_h;
+          const double value = tables.column(u * u + v2);
+          if (value > 0) add(iy, ix, value * scale);  // > 0: no rounding below 0 at the edge
+        }
+      }
+    }
+    return;
+  }
+  // The pixel's share of the particle (in units of h, so a fraction of 1) over the pixel's area:
+  // the flux through its right and left edges (one per column line, shared along the row) and
+  // through its top and bottom (one per row line, shared with the row above in the run).
+  const double per_area = 1 / (dx * dy);
+  auto edge_y = [&](Index j) { return (lo_y + double(j) * dy - py) * inverse_h; };
+  for (Index k = k_first; k <= k_last; ++k) {
+    const double x = px + (L > 0 ? double(k) * L : 0.0);
+    const double from = (x - reach - lo_x) / dx, to = (x + reach - lo_x) / dx;
+    if (!(from < double(nx) && to >= 0.0)) continue;
+    const Index i0 = from <= 0.0 ? 0 : floor_index(from), i1 = to >= double(nx - 1) ? nx - 1 : floor_index(to);
+    if (r0 == r1 && i0 == i1 && edge_y(r0) <= -R && edge_y(r0 + 1) >= R && from >= double(i0) && to < double(i0 + 1)) {
+      add(r0, i0, per_area);  // the whole support inside one pixel
+      continue;
+    }
+    auto edge_x = [&](Index i) { return (lo_x + double(i) * dx - x) * inverse_h; };
+    // The flux up through each pixel's piece of the row line y: line[ix - i0].
+    auto horizontal = [&](double y, double* line) {
+      double a = edge_x(i0);
+      for (Index ix = i0; ix <= i1; ++ix) {
+        const double b = edge_x(ix + 1);
+        line[ix - i0] = tables.edge(y, a, b);
+        a = b;
+      }
+    };
+    double* below = run.below;
+    double* above = run.above;
+    double y0 = edge_y(r0);
+    horizontal(y0, below);
+    for (Index iy = r0; iy <= r1; ++iy) {
+      const double y1 = edge_y(iy + 1);
+      horizontal(y1, above);
+      double left = tables.edge(edge_x(i0), y0, y1);
+      for (Index ix = i0; ix <= i1; ++ix) {
+        const double right = tables.edge(edge_x(ix + 1), y0, y1);
+        // Not clamped at 0: at the rim of a support the share is the difference of fluxes
+        // within their accuracy (~1e-12 of the particle) of each other, and clamping would
+        // break the cancellation that makes the particle's pixels sum to all of it.
+        const double share = right - left + above[ix - i0] - below[ix - i0];
+        if (share != 0) add(iy, ix, share * per_area);
+        left = right;
+      }
+      std::swap(below, above);
+      y0 = y1;
+    }
+  }
+}
+
+}  // namespace detail
+
+/// The projected image of the particles (see the file's opening comment): out holds ny * nx *
+/// fields values, row by row. Returns false when should_stop() stopped it (out then incomplete).
+template <class Kernel, class StopFn>
+bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeometry& g, ProjectionMethod method,
+             int threads, double* out, StopFn&& should_stop) {
+  for (int a = 0; a < 2; ++a) {
+    if (g.shape[a] < 1 || !(g.spacing[a] > 0) || !std::isfinite(g.lo[a]) || !(g.period[a] >= 0))
+      throw std::invalid_argument("image shape, spacing and periods must be positive (periods >= 0)");
+  }
+  if (p.fields < 1 || p.n < 0 || (p.h_count != 1 && p.h_count != p.n))
+    throw std::invalid_argument("particles need one h, or one per particle, and at least one field");
+  const Index nx = g.shape[0], ny = g.shape[1], nf = p.fields;
+  if (nx > std::numeric_limits<Index>::max() / 16 / ny / nf)
+    throw std::invalid_argument("image too large: its pixel count overflows");
+  std::fill(out, out + nx * ny * nf, 0.0);
+  const detail::ColumnTables tables(kernel, method == ProjectionMethod::pixel);
+  const double R = tables.radius();
+  auto h_of = [&](Index j) { return p.h[p.h_count == 1 ? 0 : j]; };
+  const int workers = detail::usable_threads(threads);
+  auto images_of = [&](Index j, auto&& emit) { detail::rows_of(p.y[j], R * h_of(j) * (1 + 1e-12), g, method, emit); };
+  const detail::ImageList images = detail::list_images(p.n, workers, images_of);
+  // Tasks are runs of kRun rows: a particle's row lines inside a run are integrated once.
+  constexpr Index kRun = 4;
+  const Index tasks = (ny + kRun - 1) / kRun;
+  std::vector<Index> task_start, entries;
+  detail::list_by_bucket(images.first.data(), images.last.data(), images.size(), tasks, workers, task_start, entries,
+                         kRun);
+  std::vector<double> sums(p.weights ? static_cast<std::size_t>(nx * ny) : 0, 0.0);
+  detail::Interrupt interrupt(should_stop);
+  std::exception_ptr error;
+  SPHCORE_OMP(parallel num_threads(workers))
+  {
+    std::vector<double> scratch(static_cast<std::size_t>(2 * nx));
+    SPHCORE_OMP_FOR(schedule(dynamic, 1))
+    for (Index task = 0; task < tasks; ++task) {
+      if (interrupt.stopped()) continue;
+      try {
+        const Index first = task * kRun;
+        const detail::ImageRun run{first,
+                                   std::min(ny, first + kRun) - 1,
+                                   out + first * nx * nf,
+                                   p.weights ? sums.data() + first * nx : nullptr,
+                                   scratch.data(),
+                                   scratch.data() + nx};
+        for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
+          const Index entry = entries[e], j = images.particle[entry];
+          detail::project_run(tables, g, method, run, p.x[j], p.y[j] + images.shift[entry], h_of(j),
+                              p.coefficients + j * nf, nf, p.weights ? p.weights[j] : 0.0);
+        }
+        interrupt.poll();
+      } catch (...) {
+        SPHCORE_OMP(critical(sphcore_projection_error))
+        if (!error) error = std::current_exception();
+      }
+    }
+  }
+  if (error) std::rethrow_exception(error);
+  if (interrupt.stopped()) return false;
+  if (p.weights) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (Index i = 0; i < nx * ny; ++i)
+      for (Index f = 0; f < nf; ++f) out[i * nf + f] = sums[i] != 0 ? out[i * nf + f] / sums[i] : nan;
+  }
+  return true;
+}
+
+}  // namespace sphcore

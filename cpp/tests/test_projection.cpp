@@ -1,0 +1,135 @@
+// Projected images (projection.hpp): the column table against the kernel's own column, a
+// particle's pixels summing to its whole V A at any size beside them, the pencil image against a
+// brute-force sum of columns, periodic images, and bit-identical images on any thread count.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "sphcore/kernels.hpp"
+#include "sphcore/projection.hpp"
+
+namespace {
+
+auto never = [] { return false; };
+
+template <class Kernel>
+std::vector<double> image_of(const Kernel& kernel, const std::vector<double>& x, const std::vector<double>& y,
+                             const std::vector<double>& h, const std::vector<double>& c,
+                             const sphcore::ImageGeometry& g, sphcore::ProjectionMethod method, int threads) {
+  sphcore::ProjectedParticles p;
+  p.x = x.data();
+  p.y = y.data();
+  p.h = h.data();
+  p.h_count = static_cast<sphcore::Index>(h.size());
+  p.n = static_cast<sphcore::Index>(x.size());
+  p.coefficients = c.data();
+  std::vector<double> out(static_cast<std::size_t>(g.shape[0] * g.shape[1]));
+  REQUIRE(sphcore::project(kernel, p, g, method, threads, out.data(), never));
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("the column table is the kernel's column to 1e-14 of its peak") {
+  const sphcore::M4<double> m4;
+  const sphcore::Lorentzian<double> weps;
+  const sphcore::detail::ColumnTables t4(m4, false), te(weps, false);
+  for (int i = 0; i <= 400; ++i) {
+    const double u = 2.0 * i / 400 * (1 - 1e-9);
+    CHECK(std::abs(t4.column(u * u) - m4.column<3>(u, 1.0)) <= 1e-14 * m4.column<3>(0.0, 1.0));
+    CHECK(std::abs(te.column(u * u) - weps.column<3>(u, 1.0)) <= 1e-13 * weps.column<3>(0.0, 1.0));
+  }
+  CHECK(t4.column(4.0 + 1e-12) == 0.0);
+}
+
+TEST_CASE("a particle's pixels sum to its V A, from far below a pixel to far above") {
+  const sphcore::Wendland<double, 4> kernel;
+  for (const double h : {1e-4, 0.003, 0.02, 0.11}) {
+    const sphcore::Index n = 64;
+    sphcore::ImageGeometry g{{0.0, 0.0}, {1.0 / n, 1.0 / n}, {n, n}, {0.0, 0.0}};
+    const auto out = image_of(kernel, {0.4137}, {0.5521}, {h}, {2.5}, g, sphcore::ProjectionMethod::pixel, 1);
+    double sum = 0;
+    for (const double v : out) {
+      CHECK(v >= 0);
+      sum += v;
+    }
+    CHECK(sum / (n * n) == doctest::Approx(2.5).epsilon(1e-13));
+  }
+}
+
+TEST_CASE("the pencil image is the sum of the particles' columns at the pixel centres") {
+  const sphcore::M4<double> kernel;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<double> x(50), y(50), h(50), c(50);
+  for (int j = 0; j < 50; ++j) {
+    x[j] = u(rng);
+    y[j] = u(rng);
+    h[j] = 0.02 + 0.1 * u(rng);
+    c[j] = u(rng);
+  }
+  sphcore::ImageGeometry g{{-0.1, 0.0}, {1.2 / 23, 1.0 / 17}, {23, 17}, {0.0, 0.0}};
+  const auto out = image_of(kernel, x, y, h, c, g, sphcore::ProjectionMethod::pencil, 2);
+  double peak = 0;
+  for (const double v : out) peak = std::max(peak, v);
+  for (int iy = 0; iy < 17; ++iy)
+    for (int ix = 0; ix < 23; ++ix) {
+      const double px = g.lo[0] + (ix + 0.5) * g.spacing[0], py = g.lo[1] + (iy + 0.5) * g.spacing[1];
+      double expected = 0;
+      for (int j = 0; j < 50; ++j) expected += c[j] * kernel.column<3>(std::hypot(px - x[j], py - y[j]), h[j]);
+      CHECK(std::abs(out[iy * 23 + ix] - expected) <= 1e-13 * peak);
+    }
+}
+
+TEST_CASE("periodic axes repeat the particles; images are the same on any thread count") {
+  const sphcore::M4<double> kernel;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<double> x(300), y(300), h(300), c(300);
+  for (int j = 0; j < 300; ++j) {
+    x[j] = u(rng);
+    y[j] = u(rng);
+    h[j] = 0.005 + 0.05 * u(rng) * u(rng);
+    c[j] = 1.0 / 300;
+  }
+  for (const auto method : {sphcore::ProjectionMethod::pencil, sphcore::ProjectionMethod::pixel}) {
+    sphcore::ImageGeometry g{{-0.5, 0.0}, {2.0 / 40, 1.0 / 24}, {40, 24}, {1.0, 1.0}};
+    const auto one = image_of(kernel, x, y, h, c, g, method, 1);
+    CHECK(image_of(kernel, x, y, h, c, g, method, 2) == one);
+    // The same as the open image of the particles and their copies one period either side.
+    std::vector<double> cx, cy, ch, cc;
+    for (int kx = -2; kx <= 2; ++kx)
+      for (int ky = -1; ky <= 1; ++ky)
+        for (int j = 0; j < 300; ++j) {
+          cx.push_back(x[j] + kx);
+          cy.push_back(y[j] + ky);
+          ch.push_back(h[j]);
+          cc.push_back(c[j]);
+        }
+    g.period = {0.0, 0.0};
+    const auto copies = image_of(kernel, cx, cy, ch, cc, g, method, 1);
+    for (std::size_t i = 0; i < one.size(); ++i) CHECK(one[i] == doctest::Approx(copies[i]).epsilon(1e-12));
+  }
+}
+
+TEST_CASE("a bad image geometry is refused") {
+  const sphcore::M4<double> kernel;
+  const double x = 0.5, h = 0.1, c = 1.0;
+  sphcore::ProjectedParticles p;
+  p.x = &x;
+  p.y = &x;
+  p.h = &h;
+  p.n = 1;
+  p.coefficients = &c;
+  std::vector<double> out(100);
+  sphcore::ImageGeometry g{{0.0, 0.0}, {0.0, 0.1}, {10, 10}, {0.0, 0.0}};
+  CHECK_THROWS_AS(sphcore::project(kernel, p, g, sphcore::ProjectionMethod::pixel, 1, out.data(), never),
+                  std::invalid_argument);
+  g.spacing = {0.1, 0.1};
+  g.period = {-1.0, 0.0};
+  CHECK_THROWS_AS(sphcore::project(kernel, p, g, sphcore::ProjectionMethod::pencil, 1, out.data(), never),
+                  std::invalid_argument);
+}
