@@ -1,4 +1,5 @@
-"""The paper's Figs. 1-4: written, PNG, a sensible size, not blank, deterministic, captioned."""
+"""The paper's Figs. 1-4 and the kernel-images figure: written, PNG, a sensible size, not blank,
+deterministic, captioned; the images behind the last keep the mass and differ by kernel."""
 
 from __future__ import annotations
 
@@ -9,12 +10,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import sphcore
 from sphcore import kernel, kernel_names
 from sphcore.analysis import (
     KERNEL_COLOURS,
+    ImageSize,
+    KernelImages,
+    clustered_particles,
     derivative_figure,
+    edge_jump,
     heaviside_figure,
     kernel_colour,
+    kernel_image_figure,
+    kernel_images,
     paper_figures,
     weight_function_figure,
 )
@@ -176,3 +184,103 @@ def test_heaviside_ticks_are_few_and_short(tmp_path: Path, monkeypatch: pytest.M
     for ax in figure.axes:
         labels = [t.get_text() for t in ax.get_xticklabels()]
         assert labels == ["\u22121", "\u22120.5", "0", "0.5", "1"], labels
+
+
+# -- the four kernels' images ---------------------------------------------------------------------
+SMALL_IMAGES = ImageSize(2000, 32, 48)
+IMAGE_NAMES = ["lorentzian", "lorentzian_smooth", "m4", "wendland_c4"]
+
+
+@pytest.fixture(scope="module")
+def small_images() -> KernelImages:
+    return kernel_images(SMALL_IMAGES, seed=1)
+
+
+def test_the_four_kernels_reach_the_same_neighbours(small_images: KernelImages) -> None:
+    assert [k.name for k in small_images.kernels] == IMAGE_NAMES
+    # All four have M4's support radius, so the one h from the 57th neighbour is used unscaled.
+    assert {k.radius for k in small_images.kernels} == {kernel("m4").radius} == {2.0}
+    assert small_images.h_factor == dict.fromkeys(IMAGE_NAMES, 1.0)
+    x = clustered_particles(SMALL_IMAGES.n, seed=1)
+    h, _ = sphcore.smoothing_lengths(x, np.full(len(x), 1 / len(x)), n_neighbours=57, box=1.0)
+    assert small_images.h_range == (float(h.min()), float(h.max()))
+
+
+def test_kernel_images_keep_the_mass_and_differ(small_images: KernelImages) -> None:
+    n, p, q = SMALL_IMAGES.n, SMALL_IMAGES.pixels, SMALL_IMAGES.slice_pixels
+    for name in IMAGE_NAMES:
+        column = small_images.columns[name]
+        assert column.shape == (p, p) and small_images.slices[name].shape == (q, q)
+        # The pixel method integrates every column exactly, and the periodic box wraps every
+        # support into the image: each image times the pixel area is the total mass, 1.
+        assert small_images.total_mass == pytest.approx(1.0, rel=1e-15)
+        assert abs(float(column.sum()) / p**2 - 1.0) < 1e-12, name
+        assert abs(small_images.image_mass(name) - 1.0) < 1e-12
+        assert np.all(column > 0) and np.all(small_images.slices[name] > 0)
+    for i, a in enumerate(IMAGE_NAMES):
+        for b in IMAGE_NAMES[i + 1 :]:
+            for images in (small_images.columns, small_images.slices):
+                difference = np.max(np.abs(images[a] / images[b] - 1))
+                assert difference > 1e-2, (a, b, difference)
+    summary = small_images.summary()
+    assert summary["particles"] == n and summary["neighbours"] == 57
+    for name in ("lorentzian", "lorentzian_smooth", "wendland_c4"):
+        rms = float(np.sqrt(np.mean(small_images.relative_difference(name) ** 2)))
+        assert summary["kernels"][name]["relative_difference_from_m4_rms"] == rms
+    assert "relative_difference_from_m4_rms" not in summary["kernels"]["m4"]
+
+
+def test_kernel_images_are_deterministic(small_images: KernelImages) -> None:
+    again = kernel_images(SMALL_IMAGES, seed=1)
+    for name in IMAGE_NAMES:
+        assert np.array_equal(again.columns[name], small_images.columns[name])
+        assert np.array_equal(again.slices[name], small_images.slices[name])
+    other = clustered_particles(SMALL_IMAGES.n, seed=2)
+    assert not np.array_equal(other, clustered_particles(SMALL_IMAGES.n, seed=1))
+
+
+def test_clustered_particles_are_a_sphere_in_a_background() -> None:
+    x = clustered_particles(10_000, seed=4)
+    assert x.shape == (10_000, 3) and np.all((x >= 0.0) & (x < 1.0))
+    r = np.linalg.norm(x[:8500] - 0.5, axis=1)  # the sphere first, then the 15 % background
+    assert float(r.max()) <= 0.5
+    # Half of the untruncated Plummer mass lies within 1.305 a (a = 0.05): here 0.5 / M(<0.5) of
+    # the sphere's particles.
+    s = 0.5 / 0.05
+    assert abs(float(np.mean(r < 1.3048 * 0.05)) - 0.5 / (s**3 / (1 + s * s) ** 1.5)) < 0.02
+    with pytest.raises(ValueError, match="`n` must be an integer >= 2"):
+        clustered_particles(1)
+
+
+def test_only_w_eps_jumps_at_its_edge() -> None:
+    w = kernel("lorentzian", eps=0.1)
+    # m W(R h) over the density of 58 particles in the support: W(2, h = 1) 4/3 pi 2^3 / 58.
+    assert edge_jump(w) == pytest.approx(float(w.W(2.0, 1.0, 3)) * 32 * np.pi / 3 / 58, rel=1e-14)
+    assert 0.005 < edge_jump(w) < 0.01
+    for name in ("lorentzian_smooth", "m4", "wendland_c4"):
+        assert edge_jump(kernel(name)) == 0.0
+
+
+def test_kernel_image_figure(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, small_images: KernelImages
+) -> None:
+    (drawn,) = _drawn(monkeypatch, lambda: kernel_image_figure(tmp_path, small_images))
+    figure = kernel_image_figure(tmp_path / "again", small_images)
+    assert figure.key == "kernel_images" and Path(figure.path).name == "kernel_images.png"
+    assert Path(figure.path).read_bytes() == (tmp_path / "kernel_images.png").read_bytes()
+    _check_image(figure.path, 1400, 1200)
+    for text in ("W_ε (ε = 0.1)", "lorentzian_smooth", "M4", "Wendland C4", "2,000 particles"):
+        assert text in figure.title, text
+    assert "sphcore.project(method='pixel')" in figure.title and "total mass" in figure.title
+    assert len([ax for ax in drawn.axes if ax.get_images()]) == 4 + 3 + 4
+    bars = [ax.get_ylabel() for ax in drawn.axes if not ax.get_images() and not ax.get_lines()]
+    assert bars == ["column density Σ", r"Σ / Σ$_\mathrm{M4}$ − 1", "|∇ρ| / ρ in the slice z = 0.5"]
+    # The profile under M4: one curve per kernel, in the kernel's colour of every figure.
+    (profile,) = [ax for ax in drawn.axes if ax.get_lines()]
+    colours = {line.get_gid(): line.get_color() for line in profile.get_lines()}
+    assert colours == {
+        "lorentzian(eps=0.1)": kernel_colour("lorentzian"),
+        "lorentzian_smooth(eps=0.1)": kernel_colour("lorentzian_smooth"),
+        "m4": kernel_colour("m4"),
+        "wendland_c4": kernel_colour("wendland_c4"),
+    }

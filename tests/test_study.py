@@ -346,3 +346,22 @@ def test_alt_text_keeps_the_figure_number(report: tuple[Path, dict[str, Any]]) -
     markdown = (out / "report.md").read_text()
     assert "[![Fig](" not in markdown and "[![Fig. 2. The weight functions" in markdown
     assert "<img alt='Fig'" not in (out / "report.html").read_text()
+
+
+def test_kernel_images_section(report: tuple[Path, dict[str, Any]]) -> None:
+    from sphcore.analysis import QUICK_IMAGES
+
+    out, data = report
+    numbers = data["kernel_images"]
+    assert (numbers["particles"], numbers["pixels"]) == (QUICK_IMAGES.n, QUICK_IMAGES.pixels)
+    assert set(numbers["kernels"]) == {"lorentzian", "lorentzian_smooth", "m4", "wendland_c4"}
+    for entry in numbers["kernels"].values():
+        assert entry["image_mass_relative_error"] < 1e-12  # the pixel method keeps the mass
+        assert entry["h_factor"] == 1.0
+    assert numbers["kernels"]["lorentzian"]["edge_jump_over_density"] > 0
+    assert data["figures"][-1]["file"] == "kernel_images.png"
+    markdown = (out / "report.md").read_text()
+    section = markdown[markdown.index("## 5. W_eps's edge in a picture") :]
+    assert "(kernel_images.png)" in section
+    for text in ("A projection hides the edge", "A slice shows it", "Every kernel keeps the mass"):
+        assert text in section

@@ -1,5 +1,6 @@
 """Measured properties of the kernels: smoothness, tables, figures, and the study of the paper's
-claims (:mod:`sphcore.analysis.study`; :mod:`sphcore.analysis.convergence` needs the interpolator)."""
+claims (:mod:`sphcore.analysis.study`; :mod:`sphcore.analysis.convergence` needs the interpolator), and
+images of one clustered particle set with four kernels (:mod:`sphcore.analysis.images`)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,17 @@ from .figures import (
     kernel_colour,
     paper_figures,
     weight_function_figure,
+)
+from .images import (
+    FULL_IMAGES,
+    IMAGE_KERNELS,
+    QUICK_IMAGES,
+    ImageSize,
+    KernelImages,
+    clustered_particles,
+    edge_jump,
+    kernel_image_figure,
+    kernel_images,
 )
 from .properties import (
     DEFAULT_EPS_VALUES,
@@ -33,22 +45,31 @@ from .table import kernel_table, kernel_table_rows
 
 __all__ = [
     "DEFAULT_EPS_VALUES",
+    "FULL_IMAGES",
+    "IMAGE_KERNELS",
     "KERNEL_COLOURS",
     "PAPER_KERNELS",
+    "QUICK_IMAGES",
     "STANDARD_KERNELS",
     "FigureFile",
     "FourierSign",
+    "ImageSize",
     "Jump",
+    "KernelImages",
     "KernelProperties",
     "PrefactorRow",
     "Smoothness",
+    "clustered_particles",
     "colour_key",
     "derivative_figure",
+    "edge_jump",
     "fourier_sign",
     "fourier_transform",
     "heaviside_figure",
     "jumps",
     "kernel_colour",
+    "kernel_image_figure",
+    "kernel_images",
     "kernel_label",
     "kernel_properties",
     "kernel_table",

@@ -250,6 +250,7 @@ def _orders_tables(
 def write_report(result: StudyResult, out: str | Path, progress: bool = True) -> dict[str, Path]:
     """Writes report.md, report.html (self-contained), results.json and the PNG figures into ``out``."""
     from .figures import paper_figures
+    from .images import FULL_IMAGES, QUICK_IMAGES, kernel_image_figure, kernel_images
     from .properties import prefactor_table_markdown, property_table_markdown
 
     folder = Path(out)
@@ -258,7 +259,7 @@ def write_report(result: StudyResult, out: str | Path, progress: bool = True) ->
     settings = result.settings or (
         conv.ConvergenceSettings.quick() if options.quick else conv.ConvergenceSettings.full()
     )
-    bar = Progress(2 + 4 * len(options.dims), enabled=progress)
+    bar = Progress(3 + 4 * len(options.dims), enabled=progress)
     try:
         bar.begin("paper figures")
         figures = paper_figures(folder, dim=1, kernels=list(options.kernels) if options.kernels else None)
@@ -313,14 +314,20 @@ def write_report(result: StudyResult, out: str | Path, progress: bool = True) ->
                 by_schedule,
             )
             bar.advance()
+        bar.begin("kernel images")
+        images = kernel_images(QUICK_IMAGES if options.quick else FULL_IMAGES, options.seed)
+        image_figure = kernel_image_figure(folder, images)
+        result.kernel_images = images.summary()
+        bar.advance()
         bar.begin("report")
-        result.figures = figures + list(conv_figures.values()) + list(eps_figures.values())
+        result.figures = figures + list(conv_figures.values()) + list(eps_figures.values()) + [image_figure]
         doc = _document(
             result,
             settings,
             figures,
             conv_figures,
             eps_figures,
+            image_figure,
             property_table_markdown,
             prefactor_table_markdown,
         )
@@ -389,6 +396,7 @@ def _document(
     figures: list[Any],
     conv_figures: dict[tuple[int, str], Any],
     eps_figures: dict[int, Any],
+    image_figure: Any,
     property_md: Callable[[Any], str],
     prefactor_md: Callable[[Any], str],
 ) -> Document:
@@ -575,4 +583,63 @@ def _document(
             ],
         )
     )
+    _images_section(doc, result.kernel_images, image_figure)
     return doc
+
+
+def _images_section(doc: Document, numbers: dict[str, Any], figure: Any) -> None:
+    """Section 5: one clustered particle set drawn with W_eps, its C-infinity variant, M4 and
+    Wendland C4, and what to look for in the pictures."""
+    kernels = numbers["kernels"]
+    names = {
+        "lorentzian": "W_eps",
+        "lorentzian_smooth": "the C-infinity variant",
+        "wendland_c4": "Wendland C4",
+    }
+    rms = {name: kernels[name]["relative_difference_from_m4_rms"] for name in names}
+    widest = max(rms, key=lambda name: rms[name])
+    worst = max(entry["image_mass_relative_error"] for entry in kernels.values())
+    same_h = all(entry["h_factor"] == 1.0 for entry in kernels.values())
+    projection = (
+        "**A projection hides the edge.** The four column densities (a) look alike. Each differs from "
+        "M4 by "
+        + ", ".join(f"{rms[name]:.1%} rms ({label})" for name, label in names.items())
+        + f" (b), in blotches the size of h, most for {names[widest]}: the kernels smooth the same "
+        "particle noise over different widths. No rims show: the column of a W_eps particle falls to "
+        "zero at its edge as sqrt((R h)^2 - s^2), continuously, and about "
+        f"{numbers['discs_per_point']:.0f} particles' discs overlap at each point of the image."
+    )
+    slices = (
+        "**A slice shows it.** Where the plane z = 0.5 cuts the support sphere of a W_eps particle, the "
+        "density jumps by m W(edge), about "
+        f"{kernels['lorentzian']['edge_jump_over_density']:.1%} of the density of "
+        f"{numbers['neighbours'] + 1} particles in a support. The relative change between neighbouring "
+        "pixels (c1) is a web of thin arcs of circles, one per particle the plane cuts, and the density "
+        "along a line (b3) has small steps. The C-infinity variant (c2) has no arcs; its rings, which "
+        "W_eps has too, surround the particles nearest the plane: the Lorentzian core (0.2 h wide) the "
+        "two share, which also gives both the narrow spikes in (b3). M4 and Wendland C4 (c3, c4) vary "
+        "smoothly, on the scale of h."
+    )
+    mass = (
+        "**Every kernel keeps the mass.** The pixel method integrates each kernel's own column exactly "
+        "over each pixel, and the periodic box wraps every support into the image, so each image times "
+        f"the pixel area is the total mass to {worst:.1g} (relative): the kernels move the mass about, "
+        "none loses it."
+    )
+    doc.add(Heading("5. W_eps's edge in a picture"))
+    doc.add(
+        Paragraph(
+            f"The same {numbers['particles']:,} particles, a Plummer sphere in a uniform background, drawn "
+            "with W_eps, its C-infinity variant, M4 and Wendland C4, every kernel with the same h (from the "
+            f"{numbers['neighbours']}th neighbour with M4's support radius"
+            + (
+                "; all four have support radius 2h, so each particle reaches the same neighbours with each"
+                if same_h
+                else ", times M4's support radius over the kernel's, so each particle reaches the same "
+                "neighbours with each"
+            )
+            + "). What to look for:"
+        )
+    )
+    doc.add(BulletList([projection, slices, mass]))
+    doc.add(Figure(Path(figure.path), figure.title))

@@ -75,6 +75,7 @@ class StudyResult:
     checks: dict[str, float] = field(default_factory=dict)
     verdicts: list[Verdict] = field(default_factory=list)
     figures: list[Any] = field(default_factory=list)  # FigureFile, written by write_report
+    kernel_images: dict[str, Any] = field(default_factory=dict)  # the images' numbers, by write_report
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -100,5 +101,6 @@ class StudyResult:
             "linear_field": self.linear_field,
             "checks": self.checks,
             "verdicts": [asdict(v) for v in self.verdicts],
+            "kernel_images": self.kernel_images,
             "figures": [{"key": f.key, "file": Path(f.path).name, "caption": f.title} for f in self.figures],
         }
