@@ -52,8 +52,10 @@ TEST_CASE("a particle's pixels sum to its V A, from far below a pixel to far abo
     sphcore::ImageGeometry g{{0.0, 0.0}, {1.0 / n, 1.0 / n}, {n, n}, {0.0, 0.0}};
     const auto out = image_of(kernel, {0.4137}, {0.5521}, {h}, {2.5}, g, sphcore::ProjectionMethod::pixel, 1);
     double sum = 0;
+    // At the rim of the support a pixel is a difference of edge fluxes, each within ~1e-12 of
+    // the particle's V A: it may dip below 0 by that much (V A over the pixel area), no more.
     for (const double v : out) {
-      CHECK(v >= 0);
+      CHECK(v >= -1e-11 * 2.5 * double(n * n));
       sum += v;
     }
     CHECK(sum / (n * n) == doctest::Approx(2.5).epsilon(1e-13));
