@@ -413,16 +413,11 @@ def swiftsimio_version() -> str | None:
     return str(getattr(swiftsimio, "__version__", "?"))
 
 
-def sarracen_grid(problem: Problem, threads: int) -> Callable[[], np.ndarray]:
-    """sarracen's interpolate_3d_grid (its CPU backend, numba) on the problem's arrays: the same
-    sum m_j / rho_j f_j W(y - x_j, h_j) with the same cubic spline (M4), unnormalised, at the same
-    cell centres; returned in sphcore's axis order (x, y, z)."""
-    import numba
+def sarracen_frame(problem: Problem) -> Any:
+    """The problem's particles as a SarracenDataFrame: x, y, z, h, m, rho and the field f."""
     import sarracen
-    from sarracen.interpolate import interpolate_3d_grid
 
-    n, g = problem.n, problem.grid
-    data = sarracen.SarracenDataFrame(
+    return sarracen.SarracenDataFrame(
         {
             "x": problem.x[:, 0],
             "y": problem.x[:, 1],
@@ -432,8 +427,19 @@ def sarracen_grid(problem: Problem, threads: int) -> Callable[[], np.ndarray]:
             "rho": problem.densities,
             "f": problem.f,
         },
-        params={"mass": 1.0 / n},
+        params={"mass": 1.0 / problem.n},
     )
+
+
+def sarracen_grid(problem: Problem, threads: int) -> Callable[[], np.ndarray]:
+    """sarracen's interpolate_3d_grid (its CPU backend, numba) on the problem's arrays: the same
+    sum m_j / rho_j f_j W(y - x_j, h_j) with the same cubic spline (M4), unnormalised, at the same
+    cell centres; returned in sphcore's axis order (x, y, z)."""
+    import numba
+    from sarracen.interpolate import interpolate_3d_grid
+
+    g = problem.grid
+    data = sarracen_frame(problem)
     count = numba.config.NUMBA_NUM_THREADS if threads == -1 else threads
 
     def run() -> np.ndarray:

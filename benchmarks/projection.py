@@ -59,20 +59,9 @@ def sphcore_case(
 
 def sarracen_case(problem: problems.Problem, pixels: int, threads: int) -> Callable[[], np.ndarray]:
     import numba
-    import sarracen
     from sarracen.interpolate import interpolate_3d_proj
 
-    data = sarracen.SarracenDataFrame(
-        {
-            "x": problem.x[:, 0],
-            "y": problem.x[:, 1],
-            "z": problem.x[:, 2],
-            "h": problem.h_array,
-            "m": problem.masses,
-            "rho": problem.densities,
-        },
-        params={"mass": 1.0 / problem.n},
-    )
+    data = baselines.sarracen_frame(problem)
     count = numba.config.NUMBA_NUM_THREADS if threads == -1 else threads
 
     def run() -> np.ndarray:
