@@ -349,6 +349,14 @@ def test_weighted_pixels_that_no_particle_reaches_are_nan():
     assert np.isnan(image[4, 4]) and image[0, 0] == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize("method", ("pixel", "pencil"))
+@pytest.mark.parametrize("h", (0.1, np.zeros(0)))
+def test_no_particles_make_an_empty_image(method, h):
+    empty = np.zeros(0)
+    image = sphcore.project(np.zeros((0, 3)), empty, h, BOUNDS, (6, 4), volumes=empty, method=method)
+    assert image.shape == (4, 6) and not image.any()
+
+
 def test_several_fields_are_projected_together():
     x, h = clustered(120, 4)
     fields = np.stack([np.ones(120), x[:, 0], x[:, 1] ** 2], axis=1)

@@ -250,7 +250,11 @@ def project(
     y = np.ascontiguousarray(frame[:, 1])
     # The sums in units that cannot overflow: lengths by a power of two near the smoothing lengths,
     # the coefficients by one near their largest (both exact), undone on the image at the end.
-    shift = round(0.5 * (math.log2(float(np.min(smoothing))) + math.log2(float(np.max(smoothing)))))
+    shift = (
+        round(0.5 * (math.log2(float(np.min(smoothing))) + math.log2(float(np.max(smoothing)))))
+        if smoothing.size
+        else 0  # no particles, and h given per particle
+    )
     numerator = volume if w is None else volume * w
     coefficients = (fields.reshape(n, nf) * numerator[:, None]) if n else np.zeros((0, nf))
     scale = _exponent(float(np.max(np.abs(coefficients), initial=0.0)))
