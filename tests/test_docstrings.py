@@ -29,12 +29,16 @@ MODULES = [
     "sphcore._slices",
     "sphcore._smoothing_lengths",
     "sphcore._vector_calculus",
+    "sphcore.io",
     "sphcore.kernels",
     "sphcore.plot",
 ]
 #: Modules whose examples draw with pyplot: run with matplotlib (skipped without it) on the Agg
 #: backend, so that no window opens, and their figures closed after.
 DRAWING = {"sphcore.plot"}
+#: Modules whose examples need optional packages (skipped without them): sphcore.io's write and
+#: read a small snapshot with h5py and dask.
+NEEDS = {"sphcore.io": ("h5py", "dask.array")}
 FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 
 
@@ -49,6 +53,8 @@ def _run(tests: list[doctest.DocTest]) -> None:
 
 @pytest.mark.parametrize("name", MODULES)
 def test_examples_in_docstrings(name: str, request: pytest.FixtureRequest) -> None:
+    for package in NEEDS.get(name, ()):
+        pytest.importorskip(package)
     if name in DRAWING:
         matplotlib = pytest.importorskip("matplotlib")
         matplotlib.use("Agg")

@@ -8,6 +8,10 @@ inline ``sphcore.to_grid(...)`` example runs on the first block's particles and 
 To keep the suite fast, the code runs with the substitutions of ``SMALLER`` below, and only
 those: the study in 1D alone instead of 1D and 2D, a 16^3 grid instead of 128^3, and smoothing
 lengths of the first 5000 particles instead of all 100,000, and 64^2 projections instead of 512^2.
+
+Blocks that read a snapshot (``sphcore.io``) need h5py and dask, and a snapshot: they run in a
+test of their own, skipped without those packages, on the two-file GADGET snapshot that the
+README names, written there from particles whose density is known.
 """
 
 from __future__ import annotations
@@ -48,6 +52,10 @@ def python_blocks() -> list[tuple[int, str]]:
     return blocks
 
 
+def reads_snapshots(code: str) -> bool:
+    return "sphcore.io." in code
+
+
 def run_block(first_line: int, code: str, namespace: dict[str, Any]) -> None:
     # Blank lines in front keep the README's line numbers in tracebacks.
     # exec: running the README's own code is what this test is for.
@@ -65,7 +73,45 @@ def test_python_blocks_run_as_written(tmp_path: Path, monkeypatch: pytest.Monkey
     monkeypatch.chdir(tmp_path)
     namespace: dict[str, Any] = {"__name__": "__readme__"}
     for first_line, code in python_blocks():
-        run_block(first_line, smaller(code), namespace)
+        if not reads_snapshots(code):
+            run_block(first_line, smaller(code), namespace)
+
+
+def test_the_snapshot_example_runs_on_a_two_file_gadget_snapshot(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    h5py = pytest.importorskip("h5py")
+    pytest.importorskip("dask.array")
+    import sphcore
+
+    blocks = [(first_line, code) for first_line, code in python_blocks() if reads_snapshots(code)]
+    assert blocks, "the README has no example of sphcore.io"
+    monkeypatch.chdir(tmp_path)
+    # snap_000.0.hdf5 and snap_000.1.hdf5 as GADGET writes them: singular names, the support
+    # radius as SmoothingLength, one mass in the MassTable, a scalar BoxSize.
+    n, mass = 2000, 1 / 2000
+    x = np.random.default_rng(3).random((n, 3))
+    h = np.full(n, 0.06)
+    for i, part in enumerate((slice(0, 1200), slice(1200, n))):
+        counts = np.zeros(6, dtype=np.uint32)
+        counts[0] = len(x[part])
+        with h5py.File(f"snap_000.{i}.hdf5", "w") as f:
+            f.create_group("Header").attrs.update(
+                {
+                    "BoxSize": 1.0,
+                    "MassTable": [mass, 0, 0, 0, 0, 0],
+                    "NumPart_ThisFile": counts,
+                    "NumPart_Total": [n, 0, 0, 0, 0, 0],
+                    "NumFilesPerSnapshot": 2,
+                }
+            )
+            f["PartType0/Coordinates"] = x[part]
+            f["PartType0/SmoothingLength"] = 2 * h[part]
+    namespace: dict[str, Any] = {"__name__": "__readme__", "np": np, "sphcore": sphcore}
+    for first_line, code in blocks:
+        run_block(first_line, code, namespace)
+    expected = sphcore.density(x, np.full(n, mass), h, box=1.0)
+    np.testing.assert_array_equal(namespace["rho_snap"], expected)
 
 
 def test_inline_to_grid_example_equals_interpolate_in_the_same_box(

@@ -7,8 +7,9 @@ Interpolation of particle fields: :func:`interpolate`, :func:`gradient`, :func:`
 :class:`Interpolator` that bins the particles once; smoothing lengths from the particles
 themselves (self-consistent with the density, or from the k-th neighbour):
 :func:`smoothing_lengths`. Quick plots of slices, grids and lines with
-matplotlib: :mod:`sphcore.plot`. The study of the paper's claims is :mod:`sphcore.analysis.study`
-(``sphcore report``).
+matplotlib: :mod:`sphcore.plot`. The particles of GADGET, AREPO, SWIFT and GIZMO HDF5 snapshots
+as lazy dask arrays (with h5py and dask): :mod:`sphcore.io`. The study of the paper's claims is
+:mod:`sphcore.analysis.study` (``sphcore report``).
 
 Examples
 --------
@@ -29,6 +30,8 @@ from . import _core
 # costs nothing and makes `sphcore.plot.image` work after `import sphcore`, as an ordinary
 # attribute that type checkers and completion see (a lazy module __getattr__ would make a type
 # checker accept any misspelt sphcore.<name>). It is not in __all__: a module, not a function.
+# sphcore.io is imported for the same reason, and imports h5py and dask the same way.
+from . import io as io
 from . import plot as plot
 from ._interpolation import (
     Diagnostics,
