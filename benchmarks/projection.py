@@ -19,7 +19,7 @@ whose pixel centre lies in the support), and the fastest peer's time over sphcor
 sphcore is faster). The load average is printed: on a shared machine compare the ratios.
 
     python benchmarks/projection.py [--n 1000000] [--pixels 1024] [--problems plummer,uniform]
-        [--repeats 3] [--threads 1] [--subsampled]
+        [--repeats 3] [--threads 1] [--methods pencil,pixel] [--subsampled]
 """
 
 from __future__ import annotations
@@ -128,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--problems", default="plummer,uniform")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", default="1")
+    parser.add_argument("--methods", default="pencil,pixel", help="sphcore's methods to time")
     parser.add_argument(
         "--subsampled", action="store_true", help="also time swiftsimio's subsampled backend (slow)"
     )
@@ -156,11 +157,13 @@ def main(argv: list[str] | None = None) -> int:
         for count in threads:
             results: dict[str, float] = {}
             pencil = None
-            for method in ("pencil", "pixel"):
+            methods = args.methods.split(",")
+            for method in dict.fromkeys(["pencil", *methods]):  # the pencil image checks sarracen's
                 seconds, _, image = problems.measure(
                     sphcore_case(problem, args.pixels, method, count), args.repeats
                 )
-                results[f"sphcore {method}"] = seconds
+                if method in methods:
+                    results[f"sphcore {method}"] = seconds
                 if method == "pencil":
                     pencil = image
             peers: dict[str, float] = {}
