@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <random>
 #include <vector>
 
@@ -132,6 +133,53 @@ TEST_SUITE("lanes") {
           }
         }
       });
+  }
+
+  TEST_CASE("floors, int32 indices and polynomials from rows of coefficients agree with the portable ones") {
+    std::mt19937_64 rng(13);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    // 64-byte aligned rows of eight coefficients, as the tables keep them
+    std::vector<double> storage(8 * 64 + 8);
+    double* rows = storage.data();
+    while (reinterpret_cast<std::uintptr_t>(rows) % 64) ++rows;
+    for (int i = 0; i < 8 * 64; ++i) rows[i] = 2 * u(rng) - 1;
+    for (Simd s : available_sets()) {
+      CAPTURE(sphcore::simd_name(s));
+      lanes::with_lanes(s, [&](auto tag) {
+        using L = decltype(tag);
+        for (int t = 0; t < 300; ++t) {
+          double a[8], f[8], floors[8], values[8][8];
+          std::int32_t at[8], stored[8];
+          for (int l = 0; l < 8; ++l) {
+            a[l] = t % 5 == 0 && l < 3 ? double(l + 60) : 70 * u(rng);  // whole numbers, and past the cap 63
+            f[l] = u(rng);
+            at[l] = std::int32_t(rng() % 64);
+          }
+          const auto floor = L::floor_below(L::loadu(a), 63.0);
+          L::storeu(floors, floor);
+          L::store_index(stored, floor);
+          const auto fv = L::loadu(f);
+          L::storeu(values[0], L::template polynomial_rows<0>(rows, at, fv));
+          L::storeu(values[1], L::template polynomial_rows<1>(rows, at, fv));
+          L::storeu(values[3], L::template polynomial_rows<3>(rows, at, fv));
+          L::storeu(values[4], L::template polynomial_rows<4>(rows, at, fv));
+          L::storeu(values[7], L::template polynomial_rows<7>(rows, at, fv));
+          for (int l = 0; l < 8; ++l) {
+            CHECK(floors[l] == std::min(std::floor(a[l]), 63.0));
+            CHECK(stored[l] == std::int32_t(floors[l]));
+            for (int degree : {0, 1, 3, 4, 7}) {
+              const double* c = rows + 8 * at[l];
+              double p = 0, size = 0;
+              for (int i = degree; i >= 0; --i) {
+                p = p * f[l] + c[i];
+                size = size * f[l] + std::abs(c[i]);
+              }
+              CHECK(std::abs(values[degree][l] - p) <= 1e-15 * size);
+            }
+          }
+        }
+      });
+    }
   }
 
   TEST_CASE("fused multiply-adds and q from r^2 agree with the portable ones to a few units in the last place") {

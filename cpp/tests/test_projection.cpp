@@ -3,15 +3,19 @@
 // brute-force sum of columns, periodic images, and bit-identical images on any thread count.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "sphcore/kernels.hpp"
 #include "sphcore/projection.hpp"
 
 namespace {
+
+using sphcore::Simd;
 
 auto never = [] { return false; };
 
@@ -32,6 +36,47 @@ std::vector<double> image_of(const Kernel& kernel, const std::vector<double>& x,
 }
 
 }  // namespace
+
+TEST_CASE("the columns in lanes, from the uniform bins, equal the table's cells on every set and kernel") {
+  auto check = [](const auto& kernel, const std::string& name) {
+    const sphcore::detail::ColumnTables tables(kernel, false);
+    const double R2 = tables.radius() * tables.radius(), peak = tables.column(0);
+    std::mt19937_64 rng(21);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const int n = 4003;  // not a multiple of eight
+    std::vector<double> w(n + 8), out(n + 8);
+    for (int i = 0; i < n + 8; ++i) {
+      const double r = u(rng);
+      // near 0 (the bins that fall back on the cells), across the support, at and past its edge
+      w[static_cast<std::size_t>(i)] = i % 4 == 0 ? 1e-3 * r * R2 : (i % 11 == 0 ? R2 * (1 + 0.01 * r) : 1.05 * r * R2);
+    }
+    w[5] = 0;
+    w[6] = R2;
+    for (Simd s : {Simd::portable, Simd::avx2, Simd::avx512}) {
+      if (static_cast<int>(s) > static_cast<int>(sphcore::detail::simd_available())) continue;
+      CAPTURE(name);
+      const std::string set = sphcore::simd_name(s);
+      CAPTURE(set);
+      std::fill(out.begin(), out.end(), -1.0);
+      sphcore::lanes::with_lanes(s, [&](auto tag) { tables.template columns<decltype(tag)>(w.data(), out.data(), n); });
+      for (int i = 0; i < n; ++i) {
+        const double exact = tables.column(w[static_cast<std::size_t>(i)]);
+        const double got = out[static_cast<std::size_t>(i)];
+        CHECK(got >= 0);
+        if (w[static_cast<std::size_t>(i)] >= R2) CHECK(got == 0);
+        CHECK(std::abs(got - std::max(0.0, exact)) <= 2e-14 * peak);
+      }
+      CHECK(out[static_cast<std::size_t>(n + 8 - n % 8)] == -1.0);  // nothing past n rounded up to eight
+    }
+  };
+  check(sphcore::M4<double>{}, "M4");
+  check(sphcore::M6<double>{}, "M6");
+  check(sphcore::Wendland<double, 4>{}, "Wendland C4");
+  check(sphcore::Gaussian<double>{}, "Gaussian");
+  check(sphcore::Lorentzian<double>(0.01), "W_eps 0.01");
+  check(sphcore::LorentzianSmooth<double>(0.1), "W_eps smooth 0.1");
+  check(sphcore::Exponential<double>(0.3, false), "exponential");
+}
 
 TEST_CASE("the column table is the kernel's column to 1e-14 of its peak") {
   const sphcore::M4<double> m4;

@@ -26,12 +26,16 @@
 #include <exception>
 #include <limits>
 #include <stdexcept>
+#include <type_traits>
 #include <vector>
 
 #include "sphcore/detail/counting_sort.hpp"
 #include "sphcore/engine/context.hpp"
 #include "sphcore/imaging/columns.hpp"
+#include "sphcore/pairs/lanes.hpp"
 #include "sphcore/types.hpp"
+
+SPHCORE_LANES_CODE_BEGIN
 
 namespace sphcore {
 
@@ -83,19 +87,24 @@ void rows_of(double y, double reach, const ImageGeometry& g, ProjectionMethod me
 }
 
 // Rows of pixels a task owns: rows first..last, whose values start at `out` (nx * fields per
-// row) and sums at `sums` (nx per row, or null), with scratch room for two rows of edges.
+// row) and sums at `sums` (nx per row, or null), with scratch room for two rows of edges and
+// for a row's w and columns.
 struct ImageRun {
   Index first, last;
   double* out;
   double* sums;
-  double* below;  // nx values
-  double* above;  // nx values
+  double* below;   // nx values
+  double* above;   // nx values
+  double* w;       // nx + 8 values
+  double* values;  // nx + 8 values
 };
 
 // One particle image at (px, py) (its y image already chosen) added to the rows of `run`, over
-// its images along x.
-inline void project_run(const ColumnTables& tables, const ImageGeometry& g, ProjectionMethod method,
-                        const ImageRun& run, double px, double py, double h, const double* c, Index nf, double weight) {
+// its images along x; the pencil's columns eight pixels at a time in lanes L (the pixel method
+// takes the portable lanes: it evaluates its tables point by point).
+template <ProjectionMethod Method, class Lanes>
+SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const ImageGeometry& g, const ImageRun& run,
+                                       double px, double py, double h, const double* c, Index nf, double weight) {
   const double R = tables.radius(), reach = R * h, inverse_h = 1 / h;
   const double lo_x = g.lo[0], dx = g.spacing[0], L = g.period[0], lo_y = g.lo[1], dy = g.spacing[1];
   const Index nx = g.shape[0];
@@ -112,7 +121,7 @@ inline void project_run(const ColumnTables& tables, const ImageGeometry& g, Proj
   // The run's rows that the support reaches.
   const Index r0 = std::max(run.first, clamped_index(std::floor((py - reach - lo_y) / dy)));
   const Index r1 = std::min(run.last, clamped_index(std::floor((py + reach - lo_y) / dy)));
-  if (method == ProjectionMethod::pencil) {
+  if constexpr (Method == ProjectionMethod::pencil) {
     const double scale = inverse_h * inverse_h;
     for (Index iy = r0; iy <= r1; ++iy) {
       const double v = lo_y + (double(iy) + 0.5) * dy - py;
@@ -124,58 +133,101 @@ inline void project_run(const ColumnTables& tables, const ImageGeometry& g, Proj
         const double from = (x - extent - lo_x) / dx - 0.5, to = (x + extent - lo_x) / dx - 0.5;
         if (!(from <= double(nx - 1) && to >= 0.0)) continue;
         const Index i0 = from <= 0.0 ? 0 : ceil_index(from), i1 = to >= double(nx - 1) ? nx - 1 : floor_index(to);
-        for (Index ix = i0; ix <= i1; ++ix) {
-          const double u = (lo_x + (double(ix) + 0.5) * dx - x) * inverse_h;
-          const double value = tables.column(u * u + v2);
-          if (value > 0) add(iy, ix, value * scale);  // > 0: no rounding below 0 at the edge
+        // F at the row's pixels i0..i1 (w computed for up to seven more, unused).
+        const Index count = i1 - i0 + 1, padded = (count + lanes::kWidth - 1) / lanes::kWidth * lanes::kWidth;
+        double *w = run.w, *values = run.values;
+        for (Index l = 0; l < padded; ++l) {
+          const double u = (lo_x + (double(i0 + l) + 0.5) * dx - x) * inverse_h;
+          w[l] = u * u + v2;
+        }
+        tables.template columns<Lanes>(w, values, count);
+        if (nf == 1 && !run.sums) {
+          double* row = run.out + (iy - run.first) * nx + i0;
+          for (Index l = 0; l < count; ++l) row[l] += c[0] * (values[l] * scale);
+        } else {
+          for (Index l = 0; l < count; ++l)
+            if (values[l] > 0) add(iy, i0 + l, values[l] * scale);
         }
       }
     }
-    return;
-  }
-  // The pixel's share of the particle (in units of h, so a fraction of 1) over the pixel's area:
-  // the flux through its right and left edges (one per column line, shared along the row) and
-  // through its top and bottom (one per row line, shared with the row above in the run).
-  const double per_area = 1 / (dx * dy);
-  auto edge_y = [&](Index j) { return (lo_y + double(j) * dy - py) * inverse_h; };
-  for (Index k = k_first; k <= k_last; ++k) {
-    const double x = px + (L > 0 ? double(k) * L : 0.0);
-    const double from = (x - reach - lo_x) / dx, to = (x + reach - lo_x) / dx;
-    if (!(from < double(nx) && to >= 0.0)) continue;
-    const Index i0 = from <= 0.0 ? 0 : floor_index(from), i1 = to >= double(nx - 1) ? nx - 1 : floor_index(to);
-    if (r0 == r1 && i0 == i1 && edge_y(r0) <= -R && edge_y(r0 + 1) >= R && from >= double(i0) && to < double(i0 + 1)) {
-      add(r0, i0, per_area);  // the whole support inside one pixel
-      continue;
-    }
-    auto edge_x = [&](Index i) { return (lo_x + double(i) * dx - x) * inverse_h; };
-    // The flux up through each pixel's piece of the row line y: line[ix - i0].
-    auto horizontal = [&](double y, double* line) {
-      double a = edge_x(i0);
-      for (Index ix = i0; ix <= i1; ++ix) {
-        const double b = edge_x(ix + 1);
-        line[ix - i0] = tables.edge(y, a, b);
-        a = b;
+  } else {
+    // The pixel's share of the particle (in units of h, so a fraction of 1) over the pixel's area:
+    // the flux through its right and left edges (one per column line, shared along the row) and
+    // through its top and bottom (one per row line, shared with the row above in the run).
+    const double per_area = 1 / (dx * dy);
+    auto edge_y = [&](Index j) { return (lo_y + double(j) * dy - py) * inverse_h; };
+    for (Index k = k_first; k <= k_last; ++k) {
+      const double x = px + (L > 0 ? double(k) * L : 0.0);
+      const double from = (x - reach - lo_x) / dx, to = (x + reach - lo_x) / dx;
+      if (!(from < double(nx) && to >= 0.0)) continue;
+      const Index i0 = from <= 0.0 ? 0 : floor_index(from), i1 = to >= double(nx - 1) ? nx - 1 : floor_index(to);
+      if (r0 == r1 && i0 == i1 && edge_y(r0) <= -R && edge_y(r0 + 1) >= R && from >= double(i0) &&
+          to < double(i0 + 1)) {
+        add(r0, i0, per_area);  // the whole support inside one pixel
+        continue;
       }
-    };
-    double* below = run.below;
-    double* above = run.above;
-    double y0 = edge_y(r0);
-    horizontal(y0, below);
-    for (Index iy = r0; iy <= r1; ++iy) {
-      const double y1 = edge_y(iy + 1);
-      horizontal(y1, above);
-      double left = tables.edge(edge_x(i0), y0, y1);
-      for (Index ix = i0; ix <= i1; ++ix) {
-        const double right = tables.edge(edge_x(ix + 1), y0, y1);
-        // Not clamped at 0: at the rim of a support the share is the difference of fluxes
-        // within their accuracy (~1e-12 of the particle) of each other, and clamping would
-        // break the cancellation that makes the particle's pixels sum to all of it.
-        const double share = right - left + above[ix - i0] - below[ix - i0];
-        if (share != 0) add(iy, ix, share * per_area);
-        left = right;
+      auto edge_x = [&](Index i) { return (lo_x + double(i) * dx - x) * inverse_h; };
+      // The pixels of row iy that the support's disc reaches, first..last (none: first > last).
+      // The others have no mass inside and all their edges outside the support: their shares are
+      // 0 (to rounding), and the boundary of the pixels kept, outside the support too, still has
+      // the particle's whole flux through it.
+      auto reached = [&](Index iy, Index& first, Index& last) {
+        first = 1;
+        last = 0;
+        if (iy < r0 || iy > r1) return;
+        const double ya = edge_y(iy), yb = edge_y(iy + 1);
+        const double nearest = ya <= 0 && yb >= 0 ? 0.0 : std::min(std::abs(ya), std::abs(yb));
+        const double half2 = R * R - nearest * nearest;
+        if (half2 < 0) return;
+        const double half = std::sqrt(half2) * h * (1 + 1e-12) + 1e-300;
+        const double a = (x - half - lo_x) / dx, b = (x + half - lo_x) / dx;
+        first = std::max(i0, a <= double(i0) ? i0 : floor_index(a));
+        last = std::min(i1, b >= double(i1) ? i1 : floor_index(b));
+      };
+      // The flux up through each pixel's piece of the row line y, for pixels first..last:
+      // line[ix - i0].
+      auto horizontal = [&](double y, double* line, Index first, Index last) {
+        double a = edge_x(first);
+        for (Index ix = first; ix <= last; ++ix) {
+          const double b = edge_x(ix + 1);
+          line[ix - i0] = tables.edge(y, a, b);
+          a = b;
+        }
+      };
+      double* below = run.below;
+      double* above = run.above;
+      double y0 = edge_y(r0);
+      Index first = 0, last = 0;
+      reached(r0, first, last);
+      horizontal(y0, below, first, last);
+      for (Index iy = r0; iy <= r1; ++iy) {
+        const double y1 = edge_y(iy + 1);
+        Index next_first = 0, next_last = 0;
+        reached(iy + 1, next_first, next_last);
+        // The line between this row and the next, for the pixels of either.
+        if (first > last)
+          horizontal(y1, above, next_first, next_last);
+        else if (next_first > next_last)
+          horizontal(y1, above, first, last);
+        else
+          horizontal(y1, above, std::min(first, next_first), std::max(last, next_last));
+        if (first <= last) {
+          double left = tables.edge(edge_x(first), y0, y1);
+          for (Index ix = first; ix <= last; ++ix) {
+            const double right = tables.edge(edge_x(ix + 1), y0, y1);
+            // Not clamped at 0: at the rim of a support the share is the difference of fluxes
+            // within their accuracy (~1e-12 of the particle) of each other, and clamping would
+            // break the cancellation that makes the particle's pixels sum to all of it.
+            const double share = right - left + above[ix - i0] - below[ix - i0];
+            if (share != 0) add(iy, ix, share * per_area);
+            left = right;
+          }
+        }
+        std::swap(below, above);
+        y0 = y1;
+        first = next_first;
+        last = next_last;
       }
-      std::swap(below, above);
-      y0 = y1;
     }
   }
 }
@@ -201,6 +253,7 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
   const double R = tables.radius();
   auto h_of = [&](Index j) { return p.h[p.h_count == 1 ? 0 : j]; };
   const int workers = detail::usable_threads(threads);
+  const Simd simd = detail::simd_selected();
   auto images_of = [&](Index j, auto&& emit) { detail::rows_of(p.y[j], R * h_of(j) * (1 + 1e-12), g, method, emit); };
   const detail::ImageList images = detail::list_images(p.n, workers, images_of);
   // Tasks are runs of kRun rows: a particle's row lines inside a run are integrated once.
@@ -214,7 +267,7 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
   std::exception_ptr error;
   SPHCORE_OMP(parallel num_threads(workers))
   {
-    std::vector<double> scratch(static_cast<std::size_t>(2 * nx));
+    std::vector<double> scratch(static_cast<std::size_t>(4 * nx + 2 * lanes::kWidth));
     SPHCORE_OMP_FOR(schedule(dynamic, 1))
     for (Index task = 0; task < tasks; ++task) {
       if (interrupt.stopped()) continue;
@@ -225,12 +278,23 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
                                    out + first * nx * nf,
                                    p.weights ? sums.data() + first * nx : nullptr,
                                    scratch.data(),
-                                   scratch.data() + nx};
-        for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
-          const Index entry = entries[e], j = images.particle[entry];
-          detail::project_run(tables, g, method, run, p.x[j], p.y[j] + images.shift[entry], h_of(j),
-                              p.coefficients + j * nf, nf, p.weights ? p.weights[j] : 0.0);
-        }
+                                   scratch.data() + nx,
+                                   scratch.data() + 2 * nx,
+                                   scratch.data() + 3 * nx + lanes::kWidth};
+        auto visit = [&](auto method_tag, auto lanes_type) {
+          for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
+            const Index entry = entries[e], j = images.particle[entry];
+            detail::project_run<decltype(method_tag)::value, decltype(lanes_type)>(
+                tables, g, run, p.x[j], p.y[j] + images.shift[entry], h_of(j), p.coefficients + j * nf, nf,
+                p.weights ? p.weights[j] : 0.0);
+          }
+        };
+        using Pencil = std::integral_constant<ProjectionMethod, ProjectionMethod::pencil>;
+        using Pixel = std::integral_constant<ProjectionMethod, ProjectionMethod::pixel>;
+        if (method == ProjectionMethod::pencil)
+          lanes::with_lanes(simd, [&](auto lanes_type) { visit(Pencil{}, lanes_type); });
+        else
+          visit(Pixel{}, lanes::Portable{});
         interrupt.poll();
       } catch (...) {
         SPHCORE_OMP(critical(sphcore_projection_error))
@@ -249,3 +313,5 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
 }
 
 }  // namespace sphcore
+
+SPHCORE_LANES_CODE_END

@@ -99,6 +99,13 @@ class ColumnTables {
   /// F at w = u^2 (u in units of h), 0 beyond the support.
   double column(double w) const { return w < radius2_ ? column_(w) : 0.0; }
 
+  /// F (>= 0) at w[0..n) into out[0..n), in lanes L; both have room for n rounded up to eight,
+  /// w finite there.
+  template <class L>
+  SPHCORE_ALWAYS_INLINE void columns(const double* w, double* out, Index n) const {
+    column_.template fast_many<L>(w, out, n, radius2_);
+  }
+
   /// E(d; a, b), a <= b: the flux through the edge at signed distance d from s = a to s = b.
   double edge(double d, double a, double b) const {
     if (d == 0 || !(b > a)) return 0;
@@ -164,7 +171,7 @@ class ColumnTables {
   };
   static constexpr double kLongest = 0.5;
 
-  double flux(double d, double d2, double s) const { return d * disc_(std::min(radius2_, d2 + s * s)); }
+  double flux(double d, double d2, double s) const { return d * disc_.fast(std::min(radius2_, d2 + s * s)); }
 
   // int_p^q d K(d^2 + s^2) ds: in pieces no longer than kLongest, those at a singular end
   // substituted towards it.

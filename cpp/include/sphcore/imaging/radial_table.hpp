@@ -13,17 +13,32 @@
 // powers of q carry w^2 log w terms: the halving resolves them in a few dozen cells.)
 //
 // Evaluation: the piece by a short scan of the breaks, the cell by a uniform directory of v, then
-// Clenshaw's recurrence (stable for any degree).
+// Clenshaw's recurrence (stable for any degree). For loops over many points a second copy of
+// the same function sits in kBins uniform bins of v per piece, each a polynomial of degree
+// kFastDegree in powers of the position in the bin, refitted from the cells and checked against
+// them at points between its nodes: a point then needs no search beyond its piece. Each bin's
+// eight coefficients are one 64-byte row, so eight points go through one pass of lanes
+// (pairs/lanes.hpp) with their rows loaded and transposed (AVX2 gathers cost several times
+// more), then Horner's rule; scalar loops take Estrin's scheme, whose products do not wait on
+// each other. Bins that do not meet the tolerance (the few near a singular point, or where a
+// peaked function changes faster than a bin) hold NaN, and the points that fall in them are
+// evaluated from the cells. (Cubics in 4,096 bins were tried: too many bins of the one-piece
+// kernels missed the tolerance near w = 0, where dw / dv is largest.)
 #pragma once
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "sphcore/pairs/lanes.hpp"
+
+SPHCORE_LANES_CODE_BEGIN
 
 namespace sphcore {
 namespace detail {
@@ -35,6 +50,8 @@ class RadialTable {
   static constexpr int kDirectory = 512;  // bins of v per piece
   static constexpr int kMaxDepth = 48;
   static constexpr std::size_t kMaxCells = 1 << 16;  // per piece
+  static constexpr int kBins = 256;                  // uniform bins of v per piece
+  static constexpr int kFastDegree = 7;              // the degree of their polynomials (eight coefficients)
 
   RadialTable() = default;
 
@@ -103,6 +120,7 @@ class RadialTable {
         piece.directory[bin] = static_cast<int>(cell);
       }
     }
+    bin_into(limit);
   }
 
   /// The tabulated function at w in [0, breaks.back()].
@@ -117,6 +135,65 @@ class RadialTable {
     return piece.cells[c].evaluate(v);
   }
 
+  /// The same from the uniform bins (to within the tolerance of the cells).
+  double fast(double w) const {
+    std::size_t k = 0;
+    while (k + 1 < pieces_.size() && w > pieces_[k].top) ++k;
+    const Piece& piece = pieces_[k];
+    const double t = std::sqrt(std::max(0.0, piece.top - w)) * piece.uniform_scale;
+    const int b = std::min(kBins - 1, static_cast<int>(t));
+    const double* c = rows() + (k * kBins + std::size_t(b)) * 8;
+    const double value = polynomial(c, t - b);
+    return value == value ? value : (*this)(w);
+  }
+
+  /// The function at w[0..n) into out[0..n), from the uniform bins, eight at a time in lanes L,
+  /// and 0 where w >= zero_from or the function is below 0: w and out have room for n rounded up
+  /// to eight, and w holds finite values >= 0 there.
+  template <class L>
+  SPHCORE_ALWAYS_INLINE void fast_many(const double* w, double* out, Index n, double zero_from) const {
+    using V = typename L::V;
+    constexpr int kWidth = lanes::kWidth, kMostPieces = 4;
+    constexpr lanes::Mask all = lanes::live(kWidth);
+    const int pieces = static_cast<int>(pieces_.size());
+    if (pieces > kMostPieces) {
+      for (Index i = 0; i < n; ++i) out[i] = w[i] < zero_from ? std::max(0.0, fast(w[i])) : 0.0;
+      return;
+    }
+    V top[kMostPieces], scale[kMostPieces], first[kMostPieces];
+    for (int k = 0; k < pieces; ++k) {
+      top[k] = L::set1(pieces_[k].top);
+      scale[k] = L::set1(pieces_[k].uniform_scale);
+      first[k] = L::set1(double(k * kBins));
+    }
+    const V zero = L::set1(0.0), edge = L::set1(zero_from);
+    const double* rows = this->rows();
+    for (Index start = 0; start < n; start += kWidth) {
+      const V wv = L::loadu(w + start);
+      V piece_top = top[0], piece_scale = scale[0], piece_first = first[0];
+      for (int k = 1; k < pieces; ++k) {  // past the top of the piece below
+        const lanes::Mask up = L::le(top[k - 1], wv, lanes::live(kWidth)), stay = ~up & lanes::live(kWidth);
+        piece_top = L::add(L::keep(up, top[k]), L::keep(stay, piece_top));
+        piece_scale = L::add(L::keep(up, scale[k]), L::keep(stay, piece_scale));
+        piece_first = L::add(L::keep(up, first[k]), L::keep(stay, piece_first));
+      }
+      const V t = L::mul(L::sqrt(L::max(zero, L::sub(piece_top, wv))), piece_scale);
+      const V b = L::floor_below(t, double(kBins - 1));
+      std::int32_t at[kWidth];
+      L::store_index(at, L::add(piece_first, b));
+      V value = L::template polynomial_rows<kFastDegree>(rows, at, L::sub(t, b));
+      double* o = out + start;
+      const lanes::Mask missed = all & ~L::le(value, value, all);  // NaN: a bin the fit did not meet
+      if (missed) {
+        L::storeu(o, value);
+        for (int l = 0; l < kWidth; ++l)
+          if ((missed >> l) & 1u) o[l] = (*this)(w[start + l]);
+        value = L::loadu(o);
+      }
+      L::storeu(o, L::max(zero, L::keep(all & ~L::le(edge, wv, all), value)));
+    }
+  }
+
   /// The number of cells (for tests and the docs' account of the cost).
   std::size_t cells() const {
     std::size_t n = 0;
@@ -125,22 +202,32 @@ class RadialTable {
   }
 
  private:
+  // A bin's polynomial at f, by Estrin's scheme: four levels of independent products instead of
+  // Horner's seven in a chain, for the scalar loops that evaluate one point after another.
+  static double polynomial(const double* c, double f) {
+    static_assert(kFastDegree == 7, "Estrin's scheme below is written for degree 7");
+    const double f2 = f * f, f4 = f2 * f2;
+    const double low = (c[0] + c[1] * f) + f2 * (c[2] + c[3] * f);
+    const double high = (c[4] + c[5] * f) + f2 * (c[6] + c[7] * f);
+    return low + f4 * high;
+  }
+  static double clenshaw(const double* coefficients, double x) {
+    const double two_x = 2 * x;
+    double b1 = 0, b2 = 0;
+    for (int j = kDegree; j >= 1; --j) {
+      const double b0 = coefficients[j] + two_x * b1 - b2;
+      b2 = b1;
+      b1 = b0;
+    }
+    return coefficients[0] + x * b1 - b2;
+  }
   struct Cell {
     double lo = 0, hi = 0, centre = 0, inverse_half = 0;
     std::array<double, kPoints> coefficients{};
-    double evaluate(double v) const {  // Clenshaw
-      const double x = (v - centre) * inverse_half, two_x = 2 * x;
-      double b1 = 0, b2 = 0;
-      for (int j = kDegree; j >= 1; --j) {
-        const double b0 = coefficients[j] + two_x * b1 - b2;
-        b2 = b1;
-        b1 = b0;
-      }
-      return coefficients[0] + x * b1 - b2;
-    }
+    double evaluate(double v) const { return clenshaw(coefficients.data(), (v - centre) * inverse_half); }
   };
   struct Piece {
-    double top = 0, length = 0, bin_scale = 0;
+    double top = 0, length = 0, bin_scale = 0, uniform_scale = 0;
     std::vector<Cell> cells;
     std::vector<int> directory;
   };
@@ -163,9 +250,68 @@ class RadialTable {
     return cell;
   }
 
+  // The uniform bins, refitted from the cells: bin b of piece k covers t = v kBins / length in
+  // [b, b + 1), where the function is sum_j c_j f^j, f = t - b, j <= kFastDegree, from
+  // rows()[8 (k kBins + b)] (64-byte rows): the polynomial through the function at the
+  // Chebyshev points of the bin, in powers of f, NaN where it misses the cells by more than the
+  // limit at 17 points between and at the ends.
+  void bin_into(double limit) {
+    constexpr double pi = 3.141592653589793238462643383279502884;
+    constexpr int n = kFastDegree + 1;
+    bins_.assign(pieces_.size() * kBins * 8 + 8, std::numeric_limits<double>::quiet_NaN());
+    double* rows = const_cast<double*>(this->rows());
+    std::array<double, n> nodes{};
+    for (int i = 0; i < n; ++i) nodes[i] = std::cos(pi * (i + 0.5) / n);  // in x = 2 f - 1
+    // The monomials of T_j(x) (in x), and of x^j in f.
+    std::array<std::array<double, n>, n> chebyshev{}, binomial{};
+    chebyshev[0][0] = 1;
+    if (n > 1) chebyshev[1][1] = 1;
+    for (int j = 2; j < n; ++j)
+      for (int i = 0; i < n; ++i) chebyshev[j][i] = (i > 0 ? 2 * chebyshev[j - 1][i - 1] : 0.0) - chebyshev[j - 2][i];
+    for (int j = 0; j < n; ++j)  // (2 f - 1)^j = sum_i C(j, i) 2^i (-1)^(j - i) f^i
+      for (int i = 0; i <= j; ++i) {
+        double c = 1;
+        for (int m = 0; m < i; ++m) c = c * (j - m) / (m + 1);
+        binomial[j][i] = c * std::ldexp(1.0, i) * ((j - i) % 2 ? -1.0 : 1.0);
+      }
+    for (std::size_t k = 0; k < pieces_.size(); ++k) {
+      Piece& piece = pieces_[k];
+      if (!(piece.length > 0)) continue;
+      piece.uniform_scale = kBins / piece.length;
+      const double width = piece.length / kBins;
+      auto value_at = [&](double v) { return (*this)(piece.top - v * v); };
+      for (int b = 0; b < kBins; ++b) {
+        std::array<double, n> values{}, a{}, in_x{}, c{};
+        for (int i = 0; i < n; ++i) values[i] = value_at((b + 0.5 * (1 + nodes[i])) * width);
+        for (int j = 0; j < n; ++j) {
+          double sum = 0;
+          for (int i = 0; i < n; ++i) sum += values[i] * std::cos(pi * j * (i + 0.5) / n);
+          a[j] = (j == 0 ? 1.0 : 2.0) * sum / n;
+        }
+        for (int j = 0; j < n; ++j)
+          for (int i = 0; i < n; ++i) in_x[i] += a[j] * chebyshev[j][i];
+        for (int j = 0; j < n; ++j)
+          for (int i = 0; i <= j; ++i) c[i] += in_x[j] * binomial[j][i];
+        double error = 0;
+        for (int i = 0; i <= 16; ++i) {
+          const double f = i / 16.0;
+          error = std::max(error, std::abs(polynomial(c.data(), f) - value_at((b + f) * width)));
+        }
+        if (error <= limit) std::copy(c.begin(), c.end(), rows + (k * kBins + b) * 8);
+      }
+    }
+  }
+
   std::vector<double> breaks_;
   std::vector<Piece> pieces_;
+  std::vector<double> bins_;  // 8 kBins per piece, from the first 64-byte boundary (rows())
+  const double* rows() const {
+    const auto address = reinterpret_cast<std::uintptr_t>(bins_.data());
+    return bins_.data() + ((64 - address % 64) % 64) / sizeof(double);
+  }
 };
 
 }  // namespace detail
 }  // namespace sphcore
+
+SPHCORE_LANES_CODE_END

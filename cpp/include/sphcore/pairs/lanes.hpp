@@ -20,6 +20,9 @@
 // elsewhere, or with SPHCORE_NO_DISPATCH defined, only the portable lanes exist.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <stdexcept>
@@ -119,7 +122,7 @@ inline constexpr int kWidth = 8;
 
 /// Lane l of a Mask is bit l. live(n): the first n lanes (n may be <= 0 or >= 8).
 using Mask = unsigned;
-inline Mask live(Index n) { return n >= kWidth ? 0xffu : (n <= 0 ? 0u : (1u << n) - 1u); }
+constexpr Mask live(Index n) { return n >= kWidth ? 0xffu : (n <= 0 ? 0u : (1u << n) - 1u); }
 inline int count(Mask m) { return __builtin_popcount(m); }
 
 /// Eight doubles in an array; the loops vectorise at the build's width.
@@ -229,6 +232,30 @@ struct Portable {
       k += (m >> l) & 1u;
     }
     return k;
+  }
+  /// floor(a), at most cap (a >= 0).
+  static V floor_below(const V& a, double cap) {
+    V r;
+    for (int l = 0; l < kWidth; ++l) r.v[l] = std::min(std::floor(a.v[l]), cap);
+    return r;
+  }
+  /// The lanes of a (whole numbers in int32's range) as int32.
+  static void store_index(std::int32_t* p, const V& a) {
+    for (int l = 0; l < kWidth; ++l) p[l] = static_cast<std::int32_t>(a.v[l]);
+  }
+  /// Lane l: sum_{i <= Degree} c_i f^i with c_i = rows[8 at[l] + i], from rows of eight
+  /// (64-byte aligned), by Horner's rule.
+  template <int Degree>
+  static V polynomial_rows(const double* rows, const std::int32_t* at, const V& f) {
+    static_assert(Degree >= 0 && Degree < 8, "rows hold eight coefficients");
+    V r;
+    for (int l = 0; l < kWidth; ++l) {
+      const double* row = rows + 8 * std::ptrdiff_t(at[l]);
+      double value = row[Degree];
+      for (int i = Degree - 1; i >= 0; --i) value = value * f.v[l] + row[i];
+      r.v[l] = value;
+    }
+    return r;
   }
   static double sum(const V& a) { return detail::combine_lanes(a.v); }
 };
@@ -344,6 +371,44 @@ struct Avx2 {
         _mm256_maskload_epi64(reinterpret_cast<const long long*>(from + 4), _mm256_castpd_si256(lanes_of(m >> 4)));
     return compress_vectors(p, m, lo, hi);
   }
+  SPHCORE_TARGET_AVX2 static V floor_below(const V& a, double cap) {
+    const __m256d c = _mm256_set1_pd(cap);
+    return {_mm256_min_pd(_mm256_floor_pd(a.lo), c), _mm256_min_pd(_mm256_floor_pd(a.hi), c)};
+  }
+  SPHCORE_TARGET_AVX2 static void store_index(std::int32_t* p, const V& a) {
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(p), _mm256_cvttpd_epi32(a.lo));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(p + 4), _mm256_cvttpd_epi32(a.hi));
+  }
+  // Four rows of four transposed: lane l of c_i is row l's element i.
+  SPHCORE_TARGET_AVX2 static void transpose4(__m256d r0, __m256d r1, __m256d r2, __m256d r3, __m256d& c0, __m256d& c1,
+                                             __m256d& c2, __m256d& c3) {
+    const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
+    const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
+    c0 = _mm256_permute2f128_pd(t0, t2, 0x20);
+    c1 = _mm256_permute2f128_pd(t1, t3, 0x20);
+    c2 = _mm256_permute2f128_pd(t0, t2, 0x31);
+    c3 = _mm256_permute2f128_pd(t1, t3, 0x31);
+  }
+  // polynomial_rows for four lanes: the rows transposed (c[i] holds coefficient i of each).
+  template <int Degree>
+  SPHCORE_TARGET_AVX2 static __m256d polynomial_half(const double* rows, const std::int32_t* at, __m256d f) {
+    static_assert(Degree >= 0 && Degree < 8, "rows hold eight coefficients");
+    const double *r0 = rows + 8 * std::ptrdiff_t(at[0]), *r1 = rows + 8 * std::ptrdiff_t(at[1]);
+    const double *r2 = rows + 8 * std::ptrdiff_t(at[2]), *r3 = rows + 8 * std::ptrdiff_t(at[3]);
+    __m256d c[8];
+    transpose4(_mm256_load_pd(r0), _mm256_load_pd(r1), _mm256_load_pd(r2), _mm256_load_pd(r3), c[0], c[1], c[2], c[3]);
+    if (Degree >= 4)
+      transpose4(_mm256_load_pd(r0 + 4), _mm256_load_pd(r1 + 4), _mm256_load_pd(r2 + 4), _mm256_load_pd(r3 + 4), c[4],
+                 c[5], c[6], c[7]);
+    __m256d value = c[Degree];
+#pragma GCC unroll 8
+    for (int i = Degree - 1; i >= 0; --i) value = _mm256_fmadd_pd(value, f, c[i]);
+    return value;
+  }
+  template <int Degree>
+  SPHCORE_TARGET_AVX2 static V polynomial_rows(const double* rows, const std::int32_t* at, const V& f) {
+    return {polynomial_half<Degree>(rows, at, f.lo), polynomial_half<Degree>(rows, at + 4, f.hi)};
+  }
   SPHCORE_TARGET_AVX2 static double sum(const V& a) {
     double p[kWidth];
     storeu(p, a);
@@ -397,6 +462,19 @@ struct Avx512 {
   SPHCORE_TARGET_AVX512 static int compress_indices(Index* p, Mask m, const Index* from) {
     _mm512_storeu_si512(p, _mm512_maskz_compress_epi64(__mmask8(m), _mm512_maskz_loadu_epi64(__mmask8(m), from)));
     return count(m);
+  }
+  SPHCORE_TARGET_AVX512 static V floor_below(V a, double cap) {
+    return _mm512_min_pd(_mm512_roundscale_pd(a, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC), _mm512_set1_pd(cap));
+  }
+  SPHCORE_TARGET_AVX512 static void store_index(std::int32_t* p, V a) {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), _mm512_cvttpd_epi32(a));
+  }
+  template <int Degree>
+  SPHCORE_TARGET_AVX512 static V polynomial_rows(const double* rows, const std::int32_t* at, V f) {
+    // AVX-512F implies AVX2: two halves of four, then joined
+    const __m256d lo = Avx2::polynomial_half<Degree>(rows, at, _mm512_castpd512_pd256(f));
+    const __m256d hi = Avx2::polynomial_half<Degree>(rows, at + 4, _mm512_extractf64x4_pd(f, 1));
+    return _mm512_insertf64x4(_mm512_castpd256_pd512(lo), hi, 1);
   }
   SPHCORE_TARGET_AVX512 static double sum(V a) {
     double p[kWidth];
