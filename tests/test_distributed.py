@@ -31,6 +31,7 @@ import dask.array as da
 from distributed import Client, LocalCluster
 
 import sphcore.distributed as sd
+from sphcore.distributed import _blocks as decomposition
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -172,8 +173,8 @@ def test_blocks_with_an_empty_halo_and_without_particles() -> None:
     A, V = field(x), np.full(5, 0.01)
     bounds, shape = [(0.0, 1.0), (0.0, 1.0)], (32, 32)
     spec = np.array(bounds)
-    cells = sd._in_cells(x, 2.0 * h, spec, shape, np.zeros(2))
-    leaves = sd._kd_cells(cells, shape, [1 / 32, 1 / 32], 16)
+    cells = decomposition._in_cells(x, 2.0 * h, spec, shape, np.zeros(2))
+    leaves = decomposition._kd_cells(cells, shape, [1 / 32, 1 / 32], 16)
     owns, reached = [], []
     for start, stop in leaves:
         lo, hi = np.array(start) / 32, np.array(stop) / 32
@@ -200,7 +201,9 @@ def test_particles_on_block_faces() -> None:
     got = sd.to_grid(chunked(x, 300), A, h, bounds, shape, volumes=m, box=1.0, blocks=8)
     assert any(len(c) > 1 for c in got.chunks)
     assert_close(got.compute(), sphcore.to_grid(x, A, h, bounds, shape, volumes=m, box=1.0))
-    faces = {float(v) for leaf in sd._kd_space(x, 8) for v in np.concatenate(leaf) if np.isfinite(v)}
+    faces = {
+        float(v) for leaf in decomposition._kd_space(x, 8) for v in np.concatenate(leaf) if np.isfinite(v)
+    }
     assert faces and faces <= set(side.tolist())  # the densities' blocks: faces through particles
     rho = sd.density(chunked(x, 300), m, chunked(h, 300), box=1.0, blocks=8)
     assert_close(rho.compute(), sphcore.density(x, m, h, box=1.0))
@@ -425,7 +428,12 @@ def test_examples_in_the_docstrings() -> None:
     finder = doctest.DocTestFinder(exclude_empty=True)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     failures: list[str] = []
-    tests = finder.find(sd, "sphcore.distributed", globs={"np": np, "sphcore": sphcore})
+    modules = [sd, *(sys.modules[f"sphcore.distributed.{name}"] for name in ("_grids", "_images", "_points"))]
+    tests = [
+        test
+        for module in modules
+        for test in finder.find(module, module.__name__, globs={"np": np, "sphcore": sphcore})
+    ]
     assert sum(len(t.examples) for t in tests) > 10
     for test in tests:
         runner.run(test, out=failures.append)

@@ -17,11 +17,11 @@ from ._particles import BinnedParticles, BoxLike, KernelLike, _columns, build_wo
 from ._validation import (
     FloatArray,
     as_float_array,
-    require_choice,
     require_correction,
     require_dtype,
     require_fields,
     require_flag,
+    require_grid_method,
     require_grid_size,
 )
 
@@ -250,7 +250,6 @@ class Gridding(BinnedParticles):
         array([1., 1., 1., 1.])
         """
         box, counts = _grid_spec(bounds, shape, self.dim)
-        require_choice("method", method, ("auto", "scatter", "gather"))
         if "correction" in options:  # checked here: the scatter path below does not read it
             require_correction(options["correction"], (None, "linear"))
         normalize = require_flag("normalize", normalize)
@@ -258,15 +257,7 @@ class Gridding(BinnedParticles):
         scatter_ok = self._h_mode == SmoothingMode.scatter and not any(
             options.get(key) not in (None, False) for key in ("correction", "h_query", "diagnostics")
         )
-        if method == "scatter" and not scatter_ok:
-            raise ValueError(
-                "method='scatter' needs h_mode='scatter' and no `correction`, `h_query` or `diagnostics`"
-            )
-        if single and (method == "gather" or not scatter_ok):
-            raise ValueError(
-                "dtype=float32 is computed by scattering: it needs h_mode='scatter', method 'auto' or "
-                f"'scatter' (got {method!r}) and no `correction`, `h_query` or `diagnostics`"
-            )
+        require_grid_method(method, single, scatter_ok)
         # With one h for every particle the gather loop is the faster one (it shares each line of
         # cells' candidates among the grid points on it); with h per particle scattering wins.
         constant_h = self._h.shape[0] == 1

@@ -24,6 +24,7 @@ from ._validation import (
     FloatArray,
     require_box,
     require_box_fits,
+    require_exclusive,
     require_flag,
     require_h_mode,
     require_h_ratio,
@@ -294,11 +295,7 @@ class BinnedParticles:
         (physical units), in physical units."""
         normalize = require_flag("normalize", normalize)
         diagnostics = require_flag("diagnostics", diagnostics)
-        if normalize and correction != Correction.none:
-            raise ValueError(
-                f"`normalize=True` cannot be combined with correction={correction.name!r} (the "
-                "corrections already reproduce constants)"
-            )
+        require_exclusive(normalize, correction.name)
         threads = self._workers_of(workers)
         bound = require_max_condition(max_condition)
         scaled_fields, scaled_volumes, field_exponents, volume_exponent = self._normalised(fields, volumes)

@@ -330,6 +330,32 @@ def require_dtype(name: str, value: Any) -> np.dtype[Any]:
     return dtype
 
 
+def require_exclusive(normalize: bool, correction: str | None) -> None:
+    """Shepard normalisation and a correction are not combined: the corrections already
+    reproduce constants. `correction` is the correction's name (None: no correction)."""
+    if normalize and correction not in (None, "none"):
+        raise ValueError(
+            f"`normalize=True` cannot be combined with correction={correction!r} (the corrections already "
+            "reproduce constants)"
+        )
+
+
+def require_grid_method(method: str, single: bool, scatter_ok: bool) -> None:
+    """A grid's `method` (checked against its choices) and dtype against what the call allows:
+    scattering (and so float32) needs the scatter mode and no correction, h_query or diagnostics
+    (`scatter_ok`)."""
+    require_choice("method", method, ("auto", "scatter", "gather"))
+    if method == "scatter" and not scatter_ok:
+        raise ValueError(
+            "method='scatter' needs h_mode='scatter' and no `correction`, `h_query` or `diagnostics`"
+        )
+    if single and (method == "gather" or not scatter_ok):
+        raise ValueError(
+            "dtype=float32 is computed by scattering: it needs h_mode='scatter', method 'auto' or "
+            f"'scatter' (got {method!r}) and no `correction`, `h_query` or `diagnostics`"
+        )
+
+
 def require_workers(value: Any, available: int) -> int:
     """scipy's convention: a positive thread count, or -1 for every core; a count above the
     cores available uses them all (more threads than cores would only wait for each other)."""
