@@ -27,6 +27,7 @@ import sphcore
 pytest.importorskip("dask")
 pytest.importorskip("distributed")
 
+import dask
 import dask.array as da
 from distributed import Client, LocalCluster
 
@@ -416,6 +417,102 @@ def test_other_bad_arguments() -> None:
         sd.interpolate(x, A, h, x[:5], volumes=V, diagnostics=True)
 
 
+# -- smoothing lengths ---------------------------------------------------------------------------------
+
+
+def assert_lengths(got, want, rtol=1e-13):
+    """h and densities equal to `rtol`: the same iterations on the same neighbours, the sums in
+    another order."""
+    for g, w in zip(got, want):
+        g = np.asarray(g)
+        assert g.shape == w.shape
+        np.testing.assert_allclose(g, w, rtol=rtol, atol=0)
+
+
+def test_smoothing_lengths_of_a_clustered_set_in_a_periodic_box() -> None:
+    x, _ = clustered(12_000, 3, seed=11)
+    m = np.random.default_rng(11).uniform(0.5, 1.5, len(x)) / len(x)
+    h, rho = sd.smoothing_lengths(chunked(x, 3000), chunked(m, 3000), box=1.0, blocks=6)
+    assert h.chunks == ((3000,) * 4,) and rho.chunks == h.chunks
+    got = dask.compute(h, rho)
+    assert_lengths(got, sphcore.smoothing_lengths(x, m, box=1.0))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_smoothing_lengths_in_an_open_box(dim: int) -> None:
+    # Open space: the halos of the outer blocks reach far, the background's h is 10-30 times the
+    # cluster's.
+    x, _ = clustered(8000, dim, seed=12)
+    got = dask.compute(*sd.smoothing_lengths(chunked(x, 2000), 1.0 / len(x), eta=1.3, blocks=5))
+    assert_lengths(got, sphcore.smoothing_lengths(x, 1.0 / len(x), eta=1.3))
+
+
+def test_smoothing_lengths_from_neighbours_and_from_guesses() -> None:
+    x = uniform(6000, 3, seed=13)
+    m = np.full(len(x), 1.0 / len(x))
+    got = dask.compute(*sd.smoothing_lengths(chunked(x, 1500), m, n_neighbours=40, box=1.0, blocks=4))
+    want = sphcore.smoothing_lengths(x, m, n_neighbours=40, box=1.0)
+    assert_lengths(got, want)
+    assert np.array_equal(got[0], want[0])  # the same distances: h bit for bit
+    guess = np.full(len(x), 0.05)
+    got = dask.compute(*sd.smoothing_lengths(chunked(x, 1500), m, h_guess=chunked(guess, 1500), box=1.0))
+    assert_lengths(got, sphcore.smoothing_lengths(x, m, h_guess=guess, box=1.0))
+
+
+def test_smoothing_lengths_solved_again_on_a_longer_halo(monkeypatch) -> None:
+    # First halos a tenth as long as the sample suggests: every block is solved a second time, on
+    # the reach the first solve reported, and ends where the single machine does.
+    from sphcore.distributed import _lengths
+
+    monkeypatch.setattr(_lengths, "FIRST_REACH", 0.15)
+    calls = []
+    solve = _lengths._solve_block
+
+    def counted(*args):
+        result = solve(*args)
+        calls.append((args[-1], result.used, args[-2]))
+        return result
+
+    monkeypatch.setattr(_lengths, "_solve_block", counted)
+    x, _ = clustered(6000, 3, seed=14)
+    with dask.config.set(scheduler="synchronous"):  # in this process, where the patches are
+        got = dask.compute(*sd.smoothing_lengths(chunked(x, 2000), 1.0 / len(x), box=1.0, blocks=4))
+    assert_lengths(got, sphcore.smoothing_lengths(x, 1.0 / len(x), box=1.0))
+    firsts = [used > reach for final, used, reach in calls if not final]
+    assert len(firsts) == 4 and all(firsts) and sum(final for final, _, _ in calls) == 4
+
+
+def test_smoothing_lengths_of_few_particles_and_of_none() -> None:
+    x = uniform(60, 3, seed=15)
+    got = dask.compute(*sd.smoothing_lengths(chunked(x, 25), 1.0, n_neighbours=8, blocks=3))
+    assert_lengths(got, sphcore.smoothing_lengths(x, 1.0, n_neighbours=8))
+    h, rho = sd.smoothing_lengths(np.zeros((0, 3)), 1.0)
+    assert h.shape == rho.shape == (0,)
+
+
+def test_smoothing_lengths_bad_input() -> None:
+    x = uniform(3000, 3, seed=16)
+    m = np.full(len(x), 1.0 / len(x))
+    with pytest.raises(ValueError, match=r"`masses` must be chunked like `positions`"):
+        sd.smoothing_lengths(chunked(x, 1000), chunked(m, 700))
+    with pytest.raises(ValueError, match=r"give `eta` or `n_neighbours`, not both"):
+        sd.smoothing_lengths(chunked(x, 1000), m, eta=1.2, n_neighbours=10)
+    with pytest.raises(ValueError, match=r"`eta` must exceed"):
+        sd.smoothing_lengths(chunked(x, 1000), m, eta=0.1)
+    with pytest.raises(ValueError, match=r"`tol` must be"):
+        sd.smoothing_lengths(chunked(x, 1000), m, tol=0.0)
+    bad = m.copy()
+    bad[2345] = -1.0
+    with pytest.raises(ValueError, match=r"`masses` must be finite and > 0, got -1.0 at index 2345"):
+        dask.compute(*sd.smoothing_lengths(chunked(x, 1000), chunked(bad, 1000)))
+    # Particles no h can solve for, named by their index in the whole array: 200 at one point,
+    # whose own terms alone outweigh the target.
+    crowded = x.copy()
+    crowded[2500:2700] = 0.5
+    with pytest.raises(ValueError, match=r"particle 2500 at \[0.5, 0.5, 0.5\] shares its position"):
+        dask.compute(*sd.smoothing_lengths(chunked(crowded, 1000), m, box=1.0, blocks=4))
+
+
 # -- the package ----------------------------------------------------------------------------------------
 
 
@@ -428,7 +525,13 @@ def test_examples_in_the_docstrings() -> None:
     finder = doctest.DocTestFinder(exclude_empty=True)
     runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     failures: list[str] = []
-    modules = [sd, *(sys.modules[f"sphcore.distributed.{name}"] for name in ("_grids", "_images", "_points"))]
+    modules = [
+        sd,
+        *(
+            sys.modules[f"sphcore.distributed.{name}"]
+            for name in ("_grids", "_images", "_lengths", "_points")
+        ),
+    ]
     tests = [
         test
         for module in modules

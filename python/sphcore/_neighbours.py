@@ -363,16 +363,19 @@ def _first_radius(levels: _Levels, k: int) -> FloatArray:
     return estimate
 
 
-def kth_neighbour_distances(points: FloatArray, k: int, box: FloatArray) -> FloatArray:
+def kth_neighbour_distances(
+    points: FloatArray, k: int, box: FloatArray, targets: IntArray | None = None
+) -> FloatArray:
     """The distance from each point to its k-th nearest other point (minimum image on the axes
-    where ``box > 0``), exactly; ``points`` (N, D) with N > k >= 1."""
+    where ``box > 0``), exactly; ``points`` (N, D) with N > k >= 1. With `targets` (indices),
+    exactly for those, and for the others an estimate from cell counts (a little over)."""
     n, dim = points.shape
     if not 1 <= k < n:
         raise ValueError(f"the k-th nearest other point needs 1 <= k < N = {n}, got k = {k}")
     levels = _Levels(points, box)
     radius = _first_radius(levels, k)
-    result = np.full(n, np.nan)
-    pending = np.arange(n, dtype=np.int64)
+    result = np.full(n, np.nan) if targets is None else radius.copy()
+    pending = np.arange(n, dtype=np.int64) if targets is None else np.asarray(targets, dtype=np.int64)
     while pending.size:
         level_of = levels.for_radius(radius[pending])
         sides = levels.side * np.exp2(-level_of.astype(np.float64))

@@ -15,10 +15,10 @@ bracket is bisected otherwise.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ._interpolator import Interpolator
 from ._neighbours import UNIT_BALL, kth_neighbour_distances
@@ -57,6 +57,46 @@ ACCEPT = 0.999
 GROW, GROW_MAX = 2.0, 16.0
 
 
+class Subset(NamedTuple):
+    """Solving for some of the particles given, the others there as their neighbours only (a
+    block of a larger set and its halo): which are solved for (`targets`, indices into the
+    particles given), their indices in the whole set (`labels`, for the messages), and what the
+    checks and the first guess take from the whole set: its size, its mean and total mass, and
+    its volume per particle (the first guess where the local one is empty)."""
+
+    targets: NDArray[np.int64]
+    labels: NDArray[np.int64]
+    total: int
+    mean_mass: float
+    total_mass: float
+    spacing: float
+
+
+def _labels(n: int, subset: Subset | None) -> NDArray[np.int64]:
+    """Each particle's index as the messages give it: in the whole set (-1 for the neighbours
+    of a subset, which no message names)."""
+    if subset is None:
+        return np.arange(n, dtype=np.int64)
+    labels = np.full(n, -1, dtype=np.int64)
+    labels[subset.targets] = subset.labels
+    return labels
+
+
+def _solved(n: int, subset: Subset | None) -> NDArray[np.bool_]:
+    """Which of the n particles given are solved for."""
+    if subset is None:
+        return np.ones(n, dtype=bool)
+    mask = np.zeros(n, dtype=bool)
+    mask[subset.targets] = True
+    return mask
+
+
+def guess_neighbours(kern: Kernel, dim: int, eta: float, total: int) -> int:
+    """The k of the first guess: the neighbours eta gives in the support at uniform density,
+    V_D (R eta)^D, at least 1 and less than the particles."""
+    return int(min(total - 1, max(1, round(UNIT_BALL[dim] * (kern.radius * eta) ** dim))))
+
+
 def _box_argument(lengths: FloatArray) -> list[float | None] | None:
     """The checked box lengths (0 for an open axis) as the `box` argument of an Interpolator."""
     if not np.any(lengths > 0):
@@ -76,7 +116,41 @@ def _self_term(kern: Kernel, dim: int) -> float:
     return float(kern.sigma(dim) * kern.f(0.0, dim))
 
 
-def _check_solvable(points: FloatArray, m: FloatArray, kern: Kernel, box: FloatArray, eta: float) -> None:
+def require_eta(kern: Kernel, dim: int, eta: float) -> None:
+    """eta above (sigma_D f(0))^(1/D), below which a particle's own term alone is too much."""
+    centre = _self_term(kern, dim)
+    if not centre < eta**dim:
+        raise ValueError(
+            f"`eta` must exceed (sigma_D f(0))^(1/D) = {centre ** (1 / dim):.6g} for kernel {kern.name!r} "
+            f"in {dim}-D, got {eta!r}: below it a particle's own term m W(0, h) alone exceeds "
+            "m (eta / h)^D at every h"
+        )
+
+
+def require_definition(eta: Any, n_neighbours: Any, h_guess: Any, n: int) -> tuple[float, int | None]:
+    """The definition of h: (eta, None) to solve for it (eta checked, default ETA), or
+    (0, k) from the k-th neighbour (k checked against the n particles)."""
+    if n_neighbours is None:
+        return (ETA if eta is None else require_positive_number("eta", eta)), None
+    if eta is not None:
+        raise ValueError(
+            f"give `eta` or `n_neighbours`, not both: got eta={eta!r} and n_neighbours={n_neighbours!r} "
+            "(eta defines h by the density, n_neighbours by the k-th neighbour's distance)"
+        )
+    if h_guess is not None:
+        raise ValueError("`h_guess` is only used to solve for h with `eta`, not with `n_neighbours`")
+    k = require_count("n_neighbours", n_neighbours)
+    if k >= n:
+        raise ValueError(
+            f"`n_neighbours` must be less than the number of particles ({n}), so that the k-th nearest "
+            f"other particle exists, got {k}"
+        )
+    return 0.0, k
+
+
+def _check_solvable(
+    points: FloatArray, m: FloatArray, kern: Kernel, box: FloatArray, eta: float, subset: Subset | None = None
+) -> None:
     """Refuse, before any iteration, the inputs for which no h solves the equation.
 
     With u_j(h) = rho_j(h) h^D / m_j, the equation is u_j(h) = eta^D. As h -> 0 the sum keeps the
@@ -84,61 +158,72 @@ def _check_solvable(points: FloatArray, m: FloatArray, kern: Kernel, box: FloatA
     no periodic axis, as h grows the sum takes every particle at the kernel's centre value, so
     u_j -> sigma_D f(0) M / m_j with M the total. A root needs the first below eta^D (and, with
     no periodic axis, the second above it); a kernel that decreases outwards makes u_j grow with
-    h, so then there is one.
+    h, so then there is one. With a `subset`, only its particles are checked.
     """
     n, dim = points.shape
+    label, solved = _labels(n, subset), _solved(n, subset)
+    require_eta(kern, dim, eta)
     centre = _self_term(kern, dim)
     target = eta**dim
-    if not centre < target:
-        raise ValueError(
-            f"`eta` must exceed (sigma_D f(0))^(1/D) = {centre ** (1 / dim):.6g} for kernel {kern.name!r} "
-            f"in {dim}-D, got {eta!r}: below it a particle's own term m W(0, h) alone exceeds "
-            "m (eta / h)^D at every h"
-        )
     _, where, inverse = np.unique(points, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.reshape(-1)
     if len(where) < n:
         together = np.bincount(inverse, weights=m)[inverse]
-        crowded = centre * together >= target * m
+        crowded = (centre * together >= target * m) & solved
         if crowded.any():
             index = int(np.argmax(crowded))
             raise ValueError(
                 f"`positions` hold particles at one point whose own terms alone exceed m (eta / h)^D at "
-                f"every h: particle {index} at {points[index].tolist()!r} shares its position with "
+                f"every h: particle {label[index]} at {points[index].tolist()!r} shares its position with "
                 f"{int(np.sum(inverse == inverse[index])) - 1} others (total mass {together[index]!r}, "
                 f"its own {m[index]!r}, eta {eta!r}); no h solves the equation for it"
             )
     if not np.any(box > 0):
-        total = float(np.sum(m))
-        light = centre * total <= target * m
+        total = float(np.sum(m)) if subset is None else subset.total_mass
+        light = (centre * total <= target * m) & solved
         if light.any():
             index = int(np.argmax(light))
             raise ValueError(
                 f"`eta` {eta!r} is too large for these masses: with no periodic axis the sum of every "
                 "particle's mass at the kernel's centre value, sigma_D f(0) sum(masses) = "
                 f"{centre * total!r}, must exceed m_j eta^D, which is {target * m[index]!r} for particle "
-                f"{index}; no h solves the equation for it"
+                f"{label[index]}; no h solves the equation for it"
             )
 
 
-def _first_guess(points: FloatArray, m: FloatArray, kern: Kernel, box: FloatArray, eta: float) -> FloatArray:
-    """eta (V / N)^(1/D) with the volume per particle V / N measured locally: the ball reaching
-    the k-th nearest neighbour, k the neighbours eta gives in uniform density (the whole
-    bounding box, or the box, where that ball is empty); scaled by (m_j / mean m)^(1/D)."""
-    n, dim = points.shape
-    periodic = box > 0
-    lo = np.where(periodic, 0.0, np.min(points, axis=0))
-    extent = np.where(periodic, box, np.max(points, axis=0) - lo)
+def volume_per_particle(lo: FloatArray, hi: FloatArray, box: FloatArray, n: int) -> float:
+    """V / N of n particles whose coordinates span [lo, hi] (the box's length on periodic axes;
+    an axis of no extent counts as the longest, or 1), computed without overflow."""
+    dim = len(box)
+    extent = np.where(box > 0, box, hi - lo)
     largest = float(np.max(extent))
     extent = np.where(extent > 0, extent, largest if largest > 0 else 1.0)
-    spacing = float(np.prod(extent / n ** (1.0 / dim)))  # V / N, computed without overflow
+    return float(np.prod(extent / n ** (1.0 / dim)))
+
+
+def _first_guess(
+    points: FloatArray, m: FloatArray, kern: Kernel, box: FloatArray, eta: float, subset: Subset | None = None
+) -> FloatArray:
+    """eta (V / N)^(1/D) with the volume per particle V / N measured locally: the ball reaching
+    the k-th nearest neighbour, k the neighbours eta gives in uniform density (the whole
+    bounding box, or the box, where that ball is empty); scaled by (m_j / mean m)^(1/D). With a
+    `subset`, k, V / N and the mean mass are the whole set's (the particles given must then
+    number more than k), and the other particles, binned with their guess but not solved for,
+    get it from an estimate of their k-th neighbour's distance."""
+    n, dim = points.shape
+    total = n if subset is None else subset.total
+    if subset is None:
+        spacing = volume_per_particle(np.min(points, axis=0), np.max(points, axis=0), box, n)
+    else:
+        spacing = subset.spacing
     h = np.full(n, eta * spacing ** (1.0 / dim))
-    if n >= 2:
-        k = int(min(n - 1, max(1, round(UNIT_BALL[dim] * (kern.radius * eta) ** dim))))
-        distance = kth_neighbour_distances(points, k, box)
+    if total >= 2:
+        k = guess_neighbours(kern, dim, eta, total)
+        distance = kth_neighbour_distances(points, k, box, None if subset is None else subset.targets)
         local = eta * (UNIT_BALL[dim] / k) ** (1.0 / dim) * distance
         h = np.where(local > 0, local, h)
-    scaled: FloatArray = h * (m / np.mean(m)) ** (1.0 / dim)
+    mean = float(np.mean(m)) if subset is None else subset.mean_mass
+    scaled: FloatArray = h * (m / mean) ** (1.0 / dim)
     return scaled
 
 
@@ -150,16 +235,17 @@ def _describe_failure(
     failed: Any,
     collapsed: Any,
     best: FloatArray,
+    label: NDArray[np.int64],
+    n: int,
 ) -> str:
-    n = len(best)
     indices = np.flatnonzero(failed)
     worst = int(indices[np.argmax(best[indices])])
-    shown = ", ".join(str(int(i)) for i in indices[:8]) + (", ..." if len(indices) > 8 else "")
+    shown = ", ".join(str(int(label[i])) for i in indices[:8]) + (", ..." if len(indices) > 8 else "")
     parts = [
         (
             f"smoothing lengths did not converge for {len(indices)} of {n} particles (indices {shown}): "
-            f"the worst residual |h - eta (m / rho)^(1/D)| / h is {best[worst]:.3g} (particle {worst}; "
-            f"tol={tol:g})"
+            f"the worst residual |h - eta (m / rho)^(1/D)| / h is {best[worst]:.3g} (particle "
+            f"{label[worst]}; tol={tol:g})"
         )
     ]
     stalled = int(np.sum(failed & ~collapsed))
@@ -196,9 +282,14 @@ def _solve(
     h: FloatArray,
     max_iterations: int,
     workers: int,
+    subset: Subset | None = None,
+    evaluated: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """The self-consistent h and the densities at it, or a RuntimeError naming what failed."""
+    """The self-consistent h and the densities at it, or a RuntimeError naming what failed; with
+    a `subset`, of its particles only (the others' h stay `h`, used for binning only). The
+    largest h at which each particle's density was summed is written to `evaluated`, if given."""
     n, dim = points.shape
+    label, solved = _labels(n, subset), _solved(n, subset)
     box_argument = _box_argument(box)
     periodic = box > 0
     # The largest h whose support, at h (1 + STEP), is half the shortest period: the minimum image
@@ -218,7 +309,7 @@ def _solve(
     collapsed = np.zeros(n, dtype=bool)
     h_out = np.full(n, np.nan)
     rho_out = np.full(n, np.nan)
-    active = np.arange(n)
+    active = np.arange(n) if subset is None else subset.targets.copy()
     binned: FloatArray | None = None
     interp: Interpolator | None = None
     for _ in range(max_iterations):
@@ -230,6 +321,8 @@ def _solve(
             binned = h.copy()
             interp = _gather(points, binned, kern, box_argument, workers)
         at = points[active]
+        if evaluated is not None:
+            evaluated[active] = np.maximum(evaluated[active], ha * (1.0 + STEP))
         sums = interp.density(
             m,
             np.concatenate([at, at, at]),
@@ -258,8 +351,8 @@ def _solve(
             raise ValueError(
                 f"`box` {box_argument!r} is too small for these particles with eta {eta!r}: at the largest "
                 f"h the periodic box allows (support R h = half the shortest period, h = {cap:.6g}) the "
-                f"density of particle {index} is still below m (eta / h)^D, so no h solves the equation "
-                "for it"
+                f"density of particle {label[index]} is still below m (eta / h)^D, so no h solves the "
+                "equation for it"
             )
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             newton = ha - F / dF
@@ -299,50 +392,74 @@ def _solve(
         previous[active] = residual
         h[active] = h_next
         active = active[keep]
-    failed = ~np.isfinite(h_out)
+    total = n if subset is None else subset.total
+    failed = ~np.isfinite(h_out) & solved
     if failed.any():
-        raise RuntimeError(_describe_failure(kern, dim, tol, max_iterations, failed, collapsed, best))
+        raise RuntimeError(
+            _describe_failure(kern, dim, tol, max_iterations, failed, collapsed, best, label, total)
+        )
     # The densities at the returned h as sphcore.density sums them (binned with that h), and the
     # equation checked on them: they differ from the iteration's by rounding, which ACCEPT allows.
-    rho_out = _gather(points, h_out, kern, box_argument, workers).density(m, workers=workers)
+    if subset is None:
+        rho_out = _gather(points, h_out, kern, box_argument, workers).density(m, workers=workers)
+    else:
+        binning = np.where(solved, h_out, h)
+        h_out = h_out[subset.targets]
+        rho_out = _gather(points, binning, kern, box_argument, workers).density(
+            m, points[subset.targets], h_query=h_out, workers=workers
+        )
+        m = m[subset.targets]
     residual = np.abs(h_out - eta * (m / rho_out) ** (1.0 / dim)) / h_out
     off = residual > tol
     if off.any():
         index = int(np.argmax(residual))
+        shown = index if subset is None else int(subset.labels[index])
         raise RuntimeError(
-            f"smoothing lengths converged, but for {int(off.sum())} of {n} particles the density summed "
+            f"smoothing lengths converged, but for {int(off.sum())} of {total} particles the density summed "
             f"again at the result misses the equation by more than tol={tol:g} (at most "
-            f"{residual[index]:.3g}, particle {index}): tol is below the rounding of the sums"
+            f"{residual[index]:.3g}, particle {shown}): tol is below the rounding of the sums"
         )
     return h_out, rho_out
 
 
 def _from_neighbours(
-    points: FloatArray, m: FloatArray, kern: Kernel, box: FloatArray, k: int, workers: int
+    points: FloatArray,
+    m: FloatArray,
+    kern: Kernel,
+    box: FloatArray,
+    k: int,
+    workers: int,
+    subset: Subset | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """h = d_k / R from the k-th nearest other particle, and the gather densities at it."""
-    distance = kth_neighbour_distances(points, k, box)
-    coincident = distance == 0
+    """h = d_k / R from the k-th nearest other particle, and the gather densities at it; with a
+    `subset`, of its particles (their k-th neighbours among all given)."""
+    n = points.shape[0]
+    label, solved = _labels(n, subset), _solved(n, subset)
+    distance = kth_neighbour_distances(points, k, box, None if subset is None else subset.targets)
+    coincident = (distance == 0) & solved
     if coincident.any():
         index = int(np.argmax(coincident))
         raise ValueError(
-            f"`n_neighbours`={k} gives h = 0 for {int(coincident.sum())} particles: particle {index} at "
-            f"{points[index].tolist()!r} has {k} or more others at its own position"
+            f"`n_neighbours`={k} gives h = 0 for {int(coincident.sum())} particles: particle "
+            f"{label[index]} at {points[index].tolist()!r} has {k} or more others at its own position"
         )
     periodic = box > 0
     if periodic.any():
         half = 0.5 * float(np.min(box[periodic]))
-        far = distance > half
+        far = (distance > half) & solved
         if far.any():
-            index = int(np.argmax(distance))
+            index = int(np.argmax(np.where(solved, distance, -1.0)))
             raise ValueError(
                 f"`n_neighbours`={k} reaches beyond half the shortest period ({half:g}): particle "
-                f"{index}'s {k}-th neighbour is {float(distance[index])!r} away, and the kernel's support "
-                "may be at most half the box; use fewer neighbours or a larger `box`"
+                f"{label[index]}'s {k}-th neighbour is {float(distance[index])!r} away, and the kernel's "
+                "support may be at most half the box; use fewer neighbours or a larger `box`"
             )
     h = distance / kern.radius
-    rho = _gather(points, h, kern, _box_argument(box), workers).density(m, workers=workers)
-    return h, rho
+    interp = _gather(points, np.where(distance > 0, h, np.max(h)), kern, _box_argument(box), workers)
+    if subset is None:
+        return h, interp.density(m, workers=workers)
+    mine = h[subset.targets]
+    return mine, interp.density(m, points[subset.targets], h_query=mine, workers=workers)
 
 
 def smoothing_lengths(
@@ -531,22 +648,9 @@ def smoothing_lengths(
     threads = require_workers(workers, _available_threads())
     tolerance = require_fraction("tol", tol, TOL_MAX)
     iterations = require_count("max_iterations", max_iterations)
-    if n_neighbours is not None:
-        if eta is not None:
-            raise ValueError(
-                f"give `eta` or `n_neighbours`, not both: got eta={eta!r} and n_neighbours={n_neighbours!r} "
-                "(eta defines h by the density, n_neighbours by the k-th neighbour's distance)"
-            )
-        if h_guess is not None:
-            raise ValueError("`h_guess` is only used to solve for h with `eta`, not with `n_neighbours`")
-        k = require_count("n_neighbours", n_neighbours)
-        if k >= n:
-            raise ValueError(
-                f"`n_neighbours` must be less than the number of particles ({n}), so that the k-th nearest "
-                f"other particle exists, got {k}"
-            )
+    ratio, k = require_definition(eta, n_neighbours, h_guess, n)
+    if k is not None:
         return _from_neighbours(points, m, kern, lengths, k, threads)
-    ratio = ETA if eta is None else require_positive_number("eta", eta)
     guess = (
         None if h_guess is None else np.broadcast_to(require_smoothing("h_guess", h_guess, n), (n,)).copy()
     )

@@ -1,7 +1,7 @@
-"""sphcore on a Dask cluster: :func:`to_grid`, :func:`project`, :func:`interpolate` and
-:func:`density`, with the arguments of their namesakes in :mod:`sphcore` (and ``blocks``), for
-particles given as ``dask.array`` arrays chunked along the particles, or as NumPy arrays; the
-results are lazy ``dask.array`` arrays.
+"""sphcore on a Dask cluster: :func:`to_grid`, :func:`project`, :func:`interpolate`,
+:func:`density` and :func:`smoothing_lengths`, with the arguments of their namesakes in
+:mod:`sphcore` (and ``blocks``), for particles given as ``dask.array`` arrays chunked along the
+particles, or as NumPy arrays; the results are lazy ``dask.array`` arrays.
 
 It needs ``dask[array]``, and ``distributed`` for a cluster (the ``dask`` extra: ``pip install
 "sphcore[dask]"``): ``import sphcore`` does not import them, ``import sphcore.distributed`` does.
@@ -49,6 +49,11 @@ blocks it overlaps; values at points come back in the order and the chunks of ``
 ``positions``, for densities at the particles). No task ever holds the whole particle set. NumPy
 inputs travel inside the graph: pass large sets as dask arrays (from their files, or persisted).
 
+Smoothing lengths depend on the neighbours within the support being solved for, so each block of
+:func:`smoothing_lengths` is solved on a halo estimated from the sample and, when the solve
+reports that it reached beyond it, again on the halo of the reach it reported (which bounds the
+true one: missing neighbours only lower a density, and so lengthen h); see its notes.
+
 Exactness
 ---------
 Every value is the single machine's to rounding: the same neighbours, the same kernel values,
@@ -69,11 +74,11 @@ to rounding (often to the bit, with no guarantee).
 
 Not yet provided
 ----------------
-``smoothing_lengths``; ``diagnostics=True``; a scheduler address (the active scheduler is used);
-a command line. A few checks of the single-machine functions span all the particles or cells and
-are made per block here, on what the block uses: that all smoothing lengths lie within a factor
-1e50 of each other, that a periodic box holds twice the symmetric mode's support, and the values
-of a grid's ``h_query`` array (the message then names no cell).
+``diagnostics=True``; a scheduler address (the active scheduler is used). A few checks of the
+single-machine functions span all the particles or cells and are made per block here, on what
+the block uses: that all smoothing lengths lie within a factor 1e50 of each other, that a
+periodic box holds twice the symmetric mode's support, and the values of a grid's ``h_query``
+array (the message then names no cell).
 
 Examples
 --------
@@ -101,6 +106,7 @@ except ImportError as error:  # pragma: no cover - the optional dependency is mi
 
 from ._grids import to_grid
 from ._images import project
+from ._lengths import smoothing_lengths
 from ._points import density, interpolate
 
-__all__ = ["density", "interpolate", "project", "to_grid"]
+__all__ = ["density", "interpolate", "project", "smoothing_lengths", "to_grid"]

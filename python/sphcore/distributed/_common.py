@@ -50,6 +50,8 @@ CHECKS = {
     "masses": "positive",
     "densities": "positive",
     "weights": "nonnegative",
+    "h_guess": "h",
+    "rows": "finite",
 }
 
 
