@@ -215,6 +215,50 @@ def test_particles_on_block_faces() -> None:
     )
 
 
+def morton_order(x, bits=6):
+    """The particles in Morton (Z) order of a 2**bits grid: chunks of a snapshot written in
+    spatial order, as SWIFT's cells or a Peano-Hilbert order are."""
+    q = np.minimum((x * 2**bits).astype(np.int64), 2**bits - 1)
+    key = np.zeros(len(x), dtype=np.int64)
+    for b in range(bits):
+        for a in range(x.shape[1]):
+            key |= ((q[:, a] >> b) & 1) << (x.shape[1] * b + a)
+    return np.argsort(key, kind="stable")
+
+
+def test_chunks_give_pieces_only_to_the_blocks_they_reach(monkeypatch) -> None:
+    # 64 chunks, each a cube of an eighth of the box's side, and 27 blocks: each chunk reaches
+    # some of the blocks, and the graph holds only those pieces (the results are the same). In
+    # this process: thousands of small tasks, which two local workers take long to exchange.
+    from sphcore.distributed import _halos
+
+    monkeypatch.setitem(dask.config.config, "scheduler", "synchronous")
+
+    x = uniform(32_000, 3, seed=21)
+    x = x[morton_order(x)]
+    h = np.full(len(x), 1.2 * len(x) ** (-1 / 3)) * np.random.default_rng(21).uniform(0.8, 1.2, len(x))
+    A, V = field(x), np.full(len(x), 1.0 / len(x))
+    calls = []
+    meets = _halos._meets
+    monkeypatch.setattr(_halos, "_meets", lambda *args: calls.append(meets(*args)) or calls[-1])
+    bounds, shape = [(0.0, 1.0)] * 3, (18, 18, 18)
+    got = sd.to_grid(chunked(x, 500), A, chunked(h, 500), bounds, shape, volumes=V, box=1.0, blocks=27)
+    assert len(calls) == 64 * 27 and sum(calls) <= 0.7 * len(calls)
+    assert_close(got.compute(), sphcore.to_grid(x, A, h, bounds, shape, volumes=V, box=1.0))
+    calls.clear()
+    image = sd.project(
+        chunked(x, 500), A, chunked(h, 500), bounds[:2], (32, 32), volumes=V, box=1.0, blocks=27
+    )
+    assert sum(calls) <= 0.7 * len(calls)
+    np.testing.assert_array_equal(
+        image.compute(), sphcore.project(x, A, h, bounds[:2], (32, 32), volumes=V, box=1.0)
+    )
+    calls.clear()
+    rho = sd.density(chunked(x, 500), V, chunked(h, 500), box=1.0, blocks=27)
+    assert sum(calls) < len(calls)
+    assert_close(rho.compute(), sphcore.density(x, V, h, box=1.0))
+
+
 # -- points -------------------------------------------------------------------------------------------
 
 

@@ -3,13 +3,13 @@ assembled from them."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import dask.array as da
 import numpy as np
-from dask.delayed import Delayed
 from numpy.typing import NDArray
 
 from .._validation import (
@@ -23,6 +23,8 @@ from ._common import (
     _check,
     _da,
     _dask,
+    _delayed,
+    _Ref,
     _task,
 )
 from ._halos import (
@@ -36,20 +38,21 @@ from ._inputs import (
 
 
 def _sample(
-    points: Column, h: Any, n: int, blocks: int, name: str, box: FloatArray
-) -> tuple[FloatArray, Any]:
+    points: Column, h: Any, n: int, blocks: int, name: str, box: FloatArray, also: Sequence[Any] = ()
+) -> tuple[FloatArray, Any, list[Any]]:
     """A seeded random sample of the points (and the same rows of `h`, or `h` itself when it is
-    a number), computed together and checked: what the blocks are cut from."""
+    a number), computed together with `also` (the chunks' extents: one pass over the chunks)
+    and checked: what the blocks are cut from."""
     size = min(n, SAMPLE_MAX, SAMPLE_PER_BLOCK * blocks)
     rng = np.random.default_rng(SAMPLE_SEED)
     index = np.sort(rng.choice(n, size=size, replace=False)) if size < n else np.arange(n)
     lazy = [a[index] if isinstance(a, (da.Array, np.ndarray)) else a for a in (points, h)]
-    x, hs = _dask.compute(*lazy)
+    x, hs, *computed = _dask.compute(*lazy, *also)
     x = np.asarray(x, dtype=np.float64)
     _check(name, x, "finite", index, box)
     if isinstance(hs, np.ndarray):
         _check("h", hs, "h", index)
-    return x, hs
+    return x, hs, computed
 
 
 def _kd_cells(
@@ -180,7 +183,7 @@ def _paste(
 
 def _assemble(
     leaves: Sequence[tuple[tuple[int, ...], tuple[int, ...]]],
-    results: Sequence[Delayed],
+    results: Sequence[_Ref],
     counts: Sequence[int],
     trailing: tuple[int, ...],
     dtype: Any,
@@ -190,8 +193,8 @@ def _assemble(
     each pasted together from the blocks it overlaps."""
     dim = len(counts)
     cuts = _output_cuts(leaves, counts)
-
-    def chunk(index: tuple[int, ...]) -> da.Array:
+    pastes: dict[tuple[int, ...], tuple[_Ref, tuple[int, ...]]] = {}
+    for index in itertools.product(*(range(len(c) - 1) for c in cuts)):
         lo = tuple(cuts[a][i] for a, i in enumerate(index))
         hi = tuple(cuts[a][i + 1] for a, i in enumerate(index))
         mine = [
@@ -200,9 +203,11 @@ def _assemble(
             if all(s < b and t > a for s, t, a, b in zip(start, stop, lo, hi))
         ]
         task = _task(_paste, lo, hi, trailing, dtype, [leaves[j] for j in mine], *(results[j] for j in mine))
-        piece: da.Array = _da.from_delayed(
-            task, shape=tuple(b - a for a, b in zip(lo, hi)) + trailing, dtype=dtype
-        )
+        pastes[index] = task, tuple(b - a for a, b in zip(lo, hi)) + trailing
+
+    def chunk(index: tuple[int, ...]) -> da.Array:
+        task, shape = pastes[index]
+        piece: da.Array = _da.from_delayed(_delayed(task), shape=shape, dtype=dtype)
         return piece
 
     def level(prefix: tuple[int, ...]) -> da.Array:

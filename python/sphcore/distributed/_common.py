@@ -3,13 +3,19 @@ checks of the values that the tasks make on their chunks."""
 
 from __future__ import annotations
 
+import contextvars
+import itertools
+import operator
 import sys
+import uuid
 from typing import Any, Union
 
 import dask
 import dask.array as da
 import numpy as np
+from dask.core import flatten
 from dask.delayed import Delayed
+from dask.highlevelgraph import HighLevelGraph
 from numpy.typing import ArrayLike, NDArray
 
 from .._particles import _available_threads
@@ -24,6 +30,8 @@ from .._validation import (
 # annotated where they are kept.
 _dask: Any = dask
 _da: Any = da
+_flatten: Any = flatten
+_Delayed: Any = Delayed
 
 #: An input array: NumPy (or anything NumPy reads) or a ``dask.array.Array``.
 Chunked = Union[ArrayLike, da.Array]
@@ -77,16 +85,106 @@ def _block_count(blocks: Any) -> int:
     return BLOCKS_PER_THREAD * _threads() if blocks is None else require_count("blocks", blocks)
 
 
+class _Ref:
+    """A task's result, or an input array's chunk, in the graph being built: its key."""
+
+    __slots__ = ("key",)
+
+    def __init__(self, key: Any) -> None:
+        self.key = key
+
+
+class _Graph:
+    """The graph of one call, built as one layer of tasks over the input arrays' layers.
+
+    Each ``dask.delayed`` call merges the graphs of its arguments, and here most tasks take the
+    results of many others (a block's pieces of every chunk, a chunk's targets of every block):
+    built that way, the graph of a few thousand tasks took minutes. Here a task is a tuple
+    ``(function, *arguments)`` in one dict, its arguments naming the keys of other tasks (in
+    lists, which Dask's executor traverses); the dict becomes one layer of a HighLevelGraph,
+    beside the layers of the input arrays, once, when the first output is made."""
+
+    def __init__(self, name: str) -> None:
+        self.name = f"sphcore-{name}-{uuid.uuid4().hex}"
+        self.tasks: dict[Any, Any] = {}
+        self.inputs: list[Any] = []
+        self.count = itertools.count()
+        self.graph: HighLevelGraph | None = None
+
+    def _argument(self, value: Any) -> Any:
+        if isinstance(value, _Ref):
+            return value.key
+        if isinstance(value, list):
+            return [self._argument(v) for v in value]
+        if isinstance(value, da.Array):  # a whole array (a mass sum, a block's query lengths)
+            whole: Any = value
+            array: Any = whole if whole.npartitions == 1 else whole.rechunk(whole.shape)
+            self.inputs.append(array)
+            return next(iter(_flatten(array.__dask_keys__())))
+        if type(value) is tuple and any(isinstance(v, (_Ref, list)) for v in value):
+            raise TypeError("tasks' results go in lists, not tuples")  # pragma: no cover
+        return value
+
+    def task(self, function: Any, *args: Any, nout: int | None = None) -> Any:
+        """One task: a reference to its result, or with `nout`, a list of references to the
+        items of the tuple it returns."""
+        if self.graph is not None:
+            raise RuntimeError("the graph is complete: no task can be added")  # pragma: no cover
+        key = (self.name, next(self.count))
+        self.tasks[key] = (function, *(self._argument(a) for a in args))
+        if nout is None:
+            return _Ref(key)
+        items = []
+        for i in range(nout):
+            item = (self.name, next(self.count))
+            self.tasks[item] = (operator.getitem, key, i)
+            items.append(_Ref(item))
+        return items
+
+    def chunks(self, array: da.Array) -> list[_Ref]:
+        """The chunks of an input array chunked along axis 0 only, in order."""
+        collection: Any = array
+        self.inputs.append(collection)
+        keys = collection.__dask_keys__()
+        return [_Ref(k if array.ndim == 1 else k[0]) for k in keys]
+
+    def delayed(self, ref: _Ref) -> Delayed:
+        """A task's result as a Delayed over the whole graph, which is then complete."""
+        if self.graph is None:
+            self.graph = HighLevelGraph.from_collections(self.name, self.tasks, dependencies=self.inputs)
+        made: Delayed = _Delayed(ref.key, self.graph, layer=self.name)
+        return made
+
+
+_building: contextvars.ContextVar[_Graph | None] = contextvars.ContextVar("sphcore_graph", default=None)
+
+
+def _start_graph(name: str) -> None:
+    """A new graph, which `_task` and `_chunk_tasks` add to until the first `_delayed`."""
+    _building.set(_Graph(name))
+
+
+def _current() -> _Graph:
+    graph = _building.get()
+    if graph is None:
+        raise RuntimeError("no graph is being built")  # pragma: no cover
+    return graph
+
+
 def _task(function: Any, *args: Any, nout: int | None = None) -> Any:
-    """``dask.delayed(function, nout=nout)(*args)``: one task of the graph (a Delayed, or with
-    `nout` a tuple of them)."""
-    return dask.delayed(function, nout=nout)(*args)  # type: ignore[attr-defined]
+    """One task of the graph being built (a reference to its result, or with `nout` a list of
+    references to the items of the tuple it returns)."""
+    return _current().task(function, *args, nout=nout)
 
 
-def _chunk_tasks(array: da.Array) -> list[Delayed]:
-    """The chunks of an array chunked along axis 0 only, one Delayed each, in order."""
-    chunks: Any = array
-    return list(chunks.to_delayed().reshape(-1))
+def _chunk_tasks(array: da.Array) -> list[_Ref]:
+    """The chunks of an array chunked along axis 0 only, in order, in the graph being built."""
+    return _current().chunks(array)
+
+
+def _delayed(ref: _Ref) -> Delayed:
+    """A result of the graph being built as a Delayed: the graph is complete from then on."""
+    return _current().delayed(ref)
 
 
 # -- checks of the values, in the tasks -----------------------------------------------------------

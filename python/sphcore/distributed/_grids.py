@@ -40,9 +40,12 @@ from ._common import (
     _block_count,
     _check,
     _dask,
+    _start_graph,
     _task,
 )
 from ._halos import (
+    _Bound,
+    _extent_tasks,
     _halo_tasks,
     _plan,
     _Target,
@@ -157,6 +160,7 @@ def to_grid(
     >>> grid.shape, bool(np.allclose(grid.compute(), one, rtol=1e-13, atol=0))
     ((8, 8, 8), True)
     """
+    _start_graph("to_grid")
     points = _points("positions", positions, None)
     n, dim = int(points.shape[0]), int(points.shape[1])
     spec, counts = _grid_spec(bounds, shape, dim)
@@ -199,7 +203,10 @@ def to_grid(
     particles = _row_set("particles", ("positions", points), named)
 
     # The blocks: a kd split of the sample of the particles whose support reaches the grid.
-    sample_x, sample_h = _sample(points, named["h"], n, count, "positions", lengths)
+    plan = _plan(particles, lengths, radius, mode)
+    sample_x, sample_h, (extents,) = _sample(
+        points, named["h"], n, count, "positions", lengths, [_extent_tasks(particles, plan)]
+    )
     spacing = (spec[:, 1] - spec[:, 0]) / np.asarray(counts, dtype=np.float64)
     cells = _in_cells(sample_x, radius * sample_h, spec, counts, lengths)
     leaves = _kd_cells(cells, counts, spacing.tolist(), count)
@@ -217,6 +224,7 @@ def to_grid(
     centres = [_cell_centres(lo, hi, c) for (lo, hi), c in zip(spec, counts)]
     names = tuple(particles.arrays)
     targets: list[Any] = []
+    known: list[_Bound] = []
     calls: list[tuple[_Block, Any]] = []
     for start, stop in leaves:
         mine = tuple(c[a:b] for c, a, b in zip(centres, start, stop))
@@ -229,10 +237,12 @@ def to_grid(
         lo_b, hi_b = np.array([c[0] for c in mine]), np.array([c[-1] for c in mine])
         if block_hq is not None:
             targets.append(_task(_grid_target, lo_b, hi_b, radius, block_hq))
+            known.append(_Bound(lo_b, hi_b, None))
         else:
             query_h = hq if isinstance(hq, float) else h_one
             targets.append(_Target(lo_b, hi_b, 0.0 if query_h is None else radius * query_h))
-    halos = _halo_tasks(particles, _plan(particles, lengths, radius, mode), targets)
+            known.append(_Bound(lo_b, hi_b, targets[-1].query_reach))
+    halos = _halo_tasks(particles, plan, targets, extents, known)
     results = [_task(_grid_block, block, pieces, block_hq) for (block, block_hq), pieces in zip(calls, halos)]
     fields = particles.arrays["values"]
     trailing = () if fields.ndim == 1 else (int(fields.shape[1]),)

@@ -4,8 +4,9 @@ particle chunk."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
+import dask
 import numpy as np
 from dask.delayed import Delayed
 from numpy.typing import NDArray
@@ -19,6 +20,7 @@ from ._common import (
     HALO_MARGIN,
     _check,
     _chunk_tasks,
+    _Ref,
     _task,
 )
 from ._inputs import (
@@ -95,12 +97,15 @@ class _ParticlePlan(NamedTuple):
 def _split_particles(
     start: int,
     plan: _ParticlePlan,
-    targets: Sequence[_Target | None],
+    every: Sequence[_Target | None],
+    blocks: Sequence[int],
     positions: FloatArray,
     *arrays: FloatArray,
 ) -> tuple[tuple[FloatArray, ...], ...]:
     """One chunk's particles (positions, then `arrays` in ``plan.names`` order) that each target
-    needs: the chunk's share of every block's halo. Checks the chunk first."""
+    of `blocks` (indices into `every`) needs: the chunk's share of their halos. Checks the chunk
+    first."""
+    targets = [every[b] for b in blocks]
     positions = np.asarray(positions, dtype=np.float64)
     arrays = tuple(np.asarray(a, dtype=np.float64) for a in arrays)
     _check("positions", positions, "finite", start, plan.box)
@@ -136,16 +141,114 @@ def _halo(pieces: Sequence[tuple[FloatArray, ...]], names: tuple[str, ...]) -> d
     return {name: np.concatenate([p[i] for p in pieces]) for i, name in enumerate(("positions", *names))}
 
 
+class _Extent(NamedTuple):
+    """A particle chunk as the pruning sees it: the box [lo, hi] of its test coordinates (inf and
+    -inf for no particle) and the largest reach of its own particles, ``R max(h)``."""
+
+    lo: FloatArray
+    hi: FloatArray
+    reach: float
+
+
+class _Bound(NamedTuple):
+    """What is known of a block's target when the graph is built: a box holding it (infinite
+    sides allowed) and the reach of its queries (None: not known until computed)."""
+
+    lo: FloatArray
+    hi: FloatArray
+    query_reach: float | None
+
+
+def _chunk_extent(plan: _ParticlePlan, positions: Any, h: Any = None) -> _Extent:
+    """One chunk's extent (NaN and inf values make a chunk meet nothing: its task checks it)."""
+    x = np.asarray(positions, dtype=np.float64)
+    x = x if plan.frame is None else x @ plan.frame.T
+    with np.errstate(invalid="ignore"):
+        lo, hi = x.min(axis=0, initial=np.inf), x.max(axis=0, initial=-np.inf)
+        reach = plan.radius * (
+            float(np.max(np.asarray(h), initial=0.0)) if h is not None else (plan.h or 0.0)
+        )
+    return _Extent(lo, hi, reach)
+
+
+def _extent_tasks(particles: _Set, plan: _ParticlePlan) -> list[Delayed]:
+    """Each particle chunk's extent, lazily (Delayed, outside the graph being built): computed
+    with the sample, in the same pass over the chunks."""
+    arrays: list[Any] = [particles.points] + ([particles.arrays["h"]] if "h" in particles.arrays else [])
+    chunks = [list(a.to_delayed().reshape(-1)) for a in arrays]
+    extent: Any = dask.delayed(_chunk_extent)  # type: ignore[attr-defined]
+    return [extent(plan, *chunk) for chunk in zip(*chunks)]
+
+
+def _meets(extent: _Extent, bound: _Bound, plan: _ParticlePlan) -> bool:
+    """Whether a chunk may hold particles of a block's halo: its box within the reach of the
+    block's (per axis, or by distance), images along periodic axes included; generously."""
+    if bound.query_reach is None and plan.h_mode != "scatter":
+        return True
+    query = bound.query_reach or 0.0
+    reach = (
+        extent.reach
+        if plan.h_mode == "scatter"
+        else query
+        if plan.h_mode == "gather"
+        else max(extent.reach, query)
+    )
+    reach = reach * (1.0 + 1e-3) + 1e-9 * float(np.max(np.abs(np.concatenate([plan.periods, [1.0]]))))
+    distances = []
+    with np.errstate(invalid="ignore"):
+        for axis in range(len(extent.lo)):
+            c0, c1, b0, b1 = extent.lo[axis], extent.hi[axis], bound.lo[axis], bound.hi[axis]
+            period = float(plan.periods[axis])
+            if period > 0 and (c1 - c0 >= period or b1 - b0 >= period):
+                distances.append(0.0)
+                continue
+            shifts = (-2, -1, 0, 1, 2) if period > 0 else (0,)
+            gaps = [max(b0 - (c1 + k * period), (c0 + k * period) - b1, 0.0) for k in shifts]
+            distances.append(min(gaps))
+    d = np.asarray(distances)
+    if not np.all(np.isfinite(d)):
+        return False
+    return bool(np.max(d) <= reach if plan.square else np.sqrt(np.sum(d * d)) <= reach)
+
+
+def _pack(*targets: _Target | None) -> tuple[_Target | None, ...]:
+    return targets
+
+
 def _halo_tasks(
-    particles: _Set, plan: _ParticlePlan, targets: Sequence[_Target | None | Delayed]
-) -> list[list[Delayed]]:
-    """The halo tasks, one per particle chunk; for each block, its piece of every chunk in order."""
+    particles: _Set,
+    plan: _ParticlePlan,
+    targets: Sequence[_Target | None | _Ref],
+    extents: Sequence[_Extent] | None = None,
+    bounds: Sequence[_Bound] | None = None,
+) -> list[list[_Ref]]:
+    """The halo tasks, one per particle chunk; for each block, its piece of every chunk in order.
+    With the chunks' `extents` and the blocks' `bounds`, a chunk gives pieces only to the blocks
+    it may reach (and always one, so that its task, which checks it, runs), and a block takes
+    pieces only from those chunks (at least one)."""
     columns = [_chunk_tasks(particles.points)] + [_chunk_tasks(particles.arrays[n]) for n in plan.names]
-    split = [
-        _task(_split_particles, start, plan, list(targets), *chunk, nout=len(targets))
-        for start, chunk in zip(particles.rows.starts, zip(*columns))
-    ]
-    return [[chunk[b] for chunk in split] for b in range(len(targets))]
+    count = len(targets)
+    if extents is None or bounds is None:
+        given = [list(range(count)) for _ in columns[0]]
+    else:
+        given = [[b for b in range(count) if _meets(e, bounds[b], plan)] for e in extents]
+        for c, blocks in enumerate(given):
+            if not blocks:
+                blocks.append(0)
+        taken = {b for blocks in given for b in blocks}
+        for b in range(count):
+            if b not in taken:
+                given[0].append(b)
+        given = [sorted(blocks) for blocks in given]
+    # Targets known only once computed travel as one task, which every chunk's task takes: a
+    # task given each of them would merge all their graphs.
+    every: Any = _task(_pack, *targets) if any(isinstance(t, _Ref) for t in targets) else list(targets)
+    halos: list[list[_Ref]] = [[] for _ in range(count)]
+    for start, chunk, blocks in zip(particles.rows.starts, zip(*columns), given):
+        split = _task(_split_particles, start, plan, every, blocks, *chunk, nout=len(blocks))
+        for i, b in enumerate(blocks):
+            halos[b].append(split[i])
+    return halos
 
 
 def _plan(

@@ -32,9 +32,12 @@ from ._blocks import (
 from ._common import (
     Chunked,
     _block_count,
+    _start_graph,
     _task,
 )
 from ._halos import (
+    _Bound,
+    _extent_tasks,
     _halo_tasks,
     _plan,
     _Target,
@@ -129,6 +132,7 @@ def project(
     >>> image.shape, bool(np.array_equal(image.compute(), one))   # dyadic pixel edges: the same bits
     ((16, 16), True)
     """
+    _start_graph("project")
     points = _points("positions", positions, None)
     n, dim = int(points.shape[0]), int(points.shape[1])
     if dim != 3:
@@ -164,8 +168,11 @@ def project(
     particles = _row_set("particles", ("positions", points), named)
 
     # The blocks, in the image's array order (rows along y first): a kd split of the sample.
-    sample_x, sample_h = _sample(points, named["h"], n, count, "positions", lengths)
     frame = matrix[:2]
+    plan = _plan(particles, lengths, radius, "scatter", frame, periods)
+    sample_x, sample_h, (extents,) = _sample(
+        points, named["h"], n, count, "positions", lengths, [_extent_tasks(particles, plan)]
+    )
     rows_first = spec[::-1], counts[::-1], periods[::-1]
     spacing = (spec[:, 1] - spec[:, 0]) / np.asarray(counts, dtype=np.float64)
     pixels = _in_cells((sample_x @ frame.T)[:, ::-1], radius * sample_h, *rows_first)
@@ -193,8 +200,8 @@ def project(
             )
         )
         targets.append(_Target(np.array([x_range[0], y_range[0]]), np.array([x_range[1], y_range[1]]), 0.0))
-    plan = _plan(particles, lengths, radius, "scatter", frame, periods)
-    halos = _halo_tasks(particles, plan, targets)
+    known = [_Bound(t.lo, t.hi, 0.0) for t in targets]
+    halos = _halo_tasks(particles, plan, targets, extents, known)
     results = [_task(_image_block, block, pieces) for block, pieces in zip(calls, halos)]
     fields = particles.arrays["values"]
     trailing = () if fields.ndim == 1 else (int(fields.shape[1]),)

@@ -53,8 +53,8 @@ from .._validation import (
 )
 from ..kernels import kernel as make_kernel
 from ._blocks import _kd_space, _sample
-from ._common import Chunked, _block_count, _chunk_tasks, _da, _task
-from ._halos import _halo, _halo_tasks, _ParticlePlan, _Target
+from ._common import Chunked, _block_count, _chunk_tasks, _da, _delayed, _start_graph, _task
+from ._halos import _Bound, _extent_tasks, _halo, _halo_tasks, _ParticlePlan, _Target
 from ._inputs import _kernel_spec, _per_row, _points, _row_set
 from ._points import _Extent, _place, _points_target, _Queries, _QueryPlan, _split_queries
 
@@ -294,6 +294,7 @@ def smoothing_lengths(
     >>> bool(np.allclose(h.compute(), one, rtol=1e-12, atol=0))
     True
     """
+    _start_graph("smoothing_lengths")
     points = _points("positions", positions, None)
     n, dim = int(points.shape[0]), int(points.shape[1])
     kernel_spec, radius = _kernel_spec(kernel)
@@ -320,7 +321,12 @@ def smoothing_lengths(
     whole = _task(_whole, n, points.min(axis=0), points.max(axis=0), lengths, mass_sum)
 
     # The blocks, from a sample of the positions as they are wrapped into a periodic box.
-    sample, _ = _sample(points, None, n, count, "positions", lengths)
+    names = tuple(particles.arrays)
+    # Gathered with each block's reach: its particles' own h are not known (and not read).
+    halo_plan = _ParticlePlan(names, lengths, None, lengths, False, radius, "gather", 0.0)
+    sample, _, (chunk_extents,) = _sample(
+        points, None, n, count, "positions", lengths, [_extent_tasks(particles, halo_plan)]
+    )
     for axis in np.flatnonzero(lengths > 0):
         sample[:, axis] = np.mod(sample[:, axis], lengths[axis])
     leaves = tuple(_kd_space(sample, count))
@@ -334,11 +340,9 @@ def smoothing_lengths(
     ]
     queries = [[chunk[b] for chunk in split] for b in range(len(leaves))]
     extents = [[chunk[len(leaves) + b] for chunk in split] for b in range(len(leaves))]
-    names = tuple(particles.arrays)
-    # Gathered with each block's reach: its particles' own h are not known (and not read).
-    halo_plan = _ParticlePlan(names, lengths, None, lengths, False, radius, "gather", 0.0)
     first_targets = [_task(_points_target, e, 1.0, r) for e, r in zip(extents, reaches)]
-    first_halos = _halo_tasks(particles, halo_plan, first_targets)
+    first_bounds = [_Bound(lo, hi, r) for (lo, hi), r in zip(leaves, reaches)]
+    first_halos = _halo_tasks(particles, halo_plan, first_targets, chunk_extents, first_bounds)
     solve = _Solve(
         kernel_spec,
         lengths,
@@ -361,11 +365,12 @@ def smoothing_lengths(
         _task(_second, solve, whole, q, pieces, f, r, nout=len(split))
         for q, pieces, f, r in zip(queries, second_halos, firsts, reaches)
     ]
+    places = [
+        _task(_place, size, (2,), [out[c] for out in finals]) for c, size in enumerate(particles.rows.chunks)
+    ]
     parts = [
-        _da.from_delayed(
-            _task(_place, size, (2,), [out[c] for out in finals]), shape=(size, 2), dtype=np.float64
-        )
-        for c, size in enumerate(particles.rows.chunks)
+        _da.from_delayed(_delayed(place), shape=(size, 2), dtype=np.float64)
+        for place, size in zip(places, particles.rows.chunks)
     ]
     joined: da.Array = parts[0] if len(parts) == 1 else _da.concatenate(parts, axis=0)
     return joined[:, 0], joined[:, 1]

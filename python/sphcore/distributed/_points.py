@@ -35,9 +35,13 @@ from ._common import (
     _check,
     _chunk_tasks,
     _da,
+    _delayed,
+    _start_graph,
     _task,
 )
 from ._halos import (
+    _Bound,
+    _extent_tasks,
     _halo_tasks,
     _plan,
     _Target,
@@ -182,7 +186,10 @@ def _at_points(
     points' smoothing length (0 in the scatter mode), or the name of their array of them."""
     n_queries = int(queries.points.shape[0])
     box = lengths if query_name == "positions" else np.zeros_like(lengths)
-    sample, _ = _sample(queries.points, None, n_queries, count, query_name, box)
+    particle_plan = _plan(particles, lengths, radius, mode)
+    sample, _, (extents,) = _sample(
+        queries.points, None, n_queries, count, query_name, box, [_extent_tasks(particles, particle_plan)]
+    )
     for axis in np.flatnonzero(lengths > 0):
         sample[:, axis] = np.mod(sample[:, axis], lengths[axis])
     leaves = tuple(_kd_space(sample, count))
@@ -200,17 +207,20 @@ def _at_points(
         _task(_points_target, [chunk[len(leaves) + b] for chunk in split], radius, one)
         for b in range(len(leaves))
     ]
-    halos = _halo_tasks(particles, _plan(particles, lengths, radius, mode), targets)
+    reach = 0.0 if mode == "scatter" else None if one is None else radius * one
+    bounds = [_Bound(lo, hi, reach) for lo, hi in leaves]
+    halos = _halo_tasks(particles, particle_plan, targets, extents, bounds)
     block = _Block(tuple(particles.arrays), particles.scalars, options)
     outs = [
         _task(_points_block, function, block, [chunk[b] for chunk in split], pieces, nout=len(split))
         for b, pieces in enumerate(halos)
     ]
+    places = [
+        _task(_place, size, trailing, [out[c] for out in outs]) for c, size in enumerate(queries.rows.chunks)
+    ]
     parts = [
-        _da.from_delayed(
-            _task(_place, size, trailing, [out[c] for out in outs]), shape=(size, *trailing), dtype=np.float64
-        )
-        for c, size in enumerate(queries.rows.chunks)
+        _da.from_delayed(_delayed(place), shape=(size, *trailing), dtype=np.float64)
+        for place, size in zip(places, queries.rows.chunks)
     ]
     joined: da.Array = parts[0] if len(parts) == 1 else _da.concatenate(parts, axis=0)
     return joined
@@ -298,6 +308,7 @@ def interpolate(
     >>> bool(np.allclose(A_at.compute(), one, rtol=1e-13, atol=1e-13))
     True
     """
+    _start_graph("interpolate")
     points = _points("positions", positions, None)
     n, dim = int(points.shape[0]), int(points.shape[1])
     query_points = _points("at", at, dim)
@@ -417,6 +428,7 @@ def density(
     >>> rho.shape, rho.chunks[0][:2], bool(np.allclose(rho.compute(), 1.0, atol=1e-2))
     ((400,), (100, 100), True)
     """
+    _start_graph("density")
     points = _points("positions", positions, None)
     n, dim = int(points.shape[0]), int(points.shape[1])
     kernel_spec, radius = _kernel_spec(kernel)
