@@ -47,7 +47,7 @@ from ._validation import _describe
 if TYPE_CHECKING:
     from dask.array import Array as DaskArray  # type: ignore[import-not-found, unused-ignore]
 
-__all__ = ["DEFAULT_CHUNK_ROWS", "Snapshot", "read_hdf5"]
+__all__ = ["DEFAULT_CHUNK_ROWS", "Snapshot", "read_dataset", "read_hdf5"]
 
 #: Particles per block of the returned arrays, unless ``chunks`` says otherwise: 2**20 rows,
 #: 24 MiB of float64 coordinates.
@@ -741,6 +741,108 @@ def read_hdf5(
         files=tuple(files),
         part_type=part,
     )
+
+
+def read_dataset(snapshot: Snapshot, name: str) -> DaskArray:
+    """Another dataset of a snapshot's particle type, lazily, in the blocks of its positions.
+
+    Parameters
+    ----------
+    snapshot : Snapshot
+        What :func:`read_hdf5` returned: its ``files`` and ``part_type`` say where to read.
+    name : str
+        A dataset of the group ``PartType{part_type}``, as the files name it
+        (``"InternalEnergy"``, ``"Velocities"``, ``"ParticleIDs"``, ...).
+
+    Returns
+    -------
+    dask.array.Array
+        Shape (N,) or (N, ...) with one row per particle, in the files' dtype and in the same
+        blocks as ``snapshot.positions``, so that it combines with the snapshot's arrays without
+        rechunking. Nothing is read until it is computed.
+
+    Raises
+    ------
+    ValueError
+        For a dataset that a file with particles of the type lacks (naming the datasets there),
+        one that does not hold numbers, or one whose rows differ from the particles'.
+    TypeError
+        For a ``snapshot`` that is not a :class:`Snapshot`, or a ``name`` that is not a str.
+    ImportError
+        Without h5py or dask (``pip install "sphcore[dask]"``).
+
+    Examples
+    --------
+    >>> import tempfile, h5py
+    >>> folder = tempfile.TemporaryDirectory()
+    >>> path = f"{folder.name}/snap.hdf5"
+    >>> with h5py.File(path, "w") as f:
+    ...     f.create_group("Header").attrs.update(NumPart_ThisFile=[3, 0, 0, 0, 0, 0], MassTable=[0.0] * 6)
+    ...     gas = f.create_group("PartType0")
+    ...     _ = gas.create_dataset("Coordinates", data=np.zeros((3, 3)))
+    ...     _ = gas.create_dataset("Masses", data=np.ones(3))
+    ...     _ = gas.create_dataset("InternalEnergy", data=[1.0, 2.0, 3.0])
+    >>> u = sphcore.io.read_dataset(sphcore.io.read_hdf5(path), "InternalEnergy")
+    >>> u.compute()
+    array([1., 2., 3.])
+    >>> folder.cleanup()
+    """
+    h5py, dask_array = _modules()
+    if not isinstance(snapshot, Snapshot):
+        raise TypeError(f"`snapshot` must be a Snapshot (what read_hdf5 returns), got {_describe(snapshot)}")
+    if not isinstance(name, str):
+        raise TypeError(f"`name` must be a str (a dataset of the particle type), got {_describe(name)}")
+    group = f"PartType{snapshot.part_type}"
+    listed: list[tuple[str, int, Any]] = []  # (file, particles, (shape, dtype) or the datasets there)
+    for path in snapshot.files:
+        with _open(h5py, path) as handle:
+            part = handle.get(group)
+            coordinates = part.get("Coordinates") if isinstance(part, h5py.Group) else None
+            if not isinstance(coordinates, h5py.Dataset):
+                continue
+            node = part.get(name)
+            if isinstance(node, h5py.Dataset):
+                found: Any = (tuple(int(n) for n in node.shape), node.dtype)
+            else:
+                found = sorted(str(n) for n in part if isinstance(part.get(n), h5py.Dataset))
+            listed.append((path, int(coordinates.shape[0]), found))
+    # The files as read_hdf5 concatenates them: those with particles of the type (or, with none
+    # at all, the first holding the group), each in the blocks of the positions over its rows.
+    used = [entry for entry in listed if entry[1] > 0] or listed[:1]
+    if not used:
+        raise ValueError(
+            f"no file of the snapshot of {snapshot.files[0]!r} has `{group}/Coordinates` now: read it again"
+        )
+    chunks = [int(c) for c in snapshot.positions.chunks[0]]
+    blocks: list[DaskArray] = []
+    for path, rows, found in used:
+        if isinstance(found, list):
+            raise ValueError(  # noqa: TRY004  (the files lack it: not an argument's type)
+                f"`{group}/{name}` is not a dataset of {path!r} (its datasets: {found!r})"
+            )
+        shape, dtype = found
+        if dtype.kind not in "iuf":
+            raise ValueError(f"`{group}/{name}` of {path!r} must hold numbers, got dtype {dtype}")
+        if not shape or shape[0] != rows:
+            raise ValueError(
+                f"`{group}/{name}` of {path!r} must have one row per particle ({rows}), got shape {shape}"
+            )
+        layout: list[int] = []
+        while chunks and sum(layout) < rows:
+            layout.append(chunks.pop(0))
+        if sum(layout) != rows:
+            raise ValueError(
+                f"{path!r} has {rows} particles of type {snapshot.part_type} now, other than when the "
+                "snapshot was read: read it again"
+            )
+        source = _Rows(path, f"{group}/{name}", shape, dtype, _stamp(path))
+        meta = np.empty((0,) * len(shape), dtype=dtype)
+        trailing = tuple((n,) for n in shape[1:])
+        blocks.append(
+            dask_array.from_array(source, chunks=(tuple(layout) or (0,), *trailing), meta=meta, fancy=False)
+        )
+    joined: DaskArray = blocks[0] if len(blocks) == 1 else dask_array.concatenate(blocks, axis=0)
+    return joined
 
 
 def _box(header: dict[str, Any], path: str) -> NDArray[np.float64] | None:
