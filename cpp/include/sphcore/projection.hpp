@@ -93,10 +93,11 @@ struct ImageRun {
   Index first, last;
   double* out;
   double* sums;
-  double* below;   // nx values
-  double* above;   // nx values
-  double* w;       // nx + 8 values
-  double* values;  // nx + 8 values
+  double* below;          // nx values
+  double* above;          // nx values
+  double* w;              // nx + 8 values
+  double* values;         // nx + 8 values
+  const double* offsets;  // nx + 8 values: 0, 1, 2, ...
 };
 
 // One particle image at (px, py) (its y image already chosen) added to the rows of `run`, over
@@ -136,8 +137,12 @@ SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const ImageGe
         // F at the row's pixels i0..i1 (w computed for up to seven more, unused).
         const Index count = i1 - i0 + 1, padded = (count + lanes::kWidth - 1) / lanes::kWidth * lanes::kWidth;
         double *w = run.w, *values = run.values;
+        // u at pixel i0 + l, its centre's index i0 + l + 1/2 formed as a double (exactly, so that
+        // the centre is what any image cut at these pixels computes) from l read as a double:
+        // AVX2 has no conversion of 64-bit integers to doubles, which kept this loop scalar.
+        const double first = double(i0) + 0.5;
         for (Index l = 0; l < padded; ++l) {
-          const double u = (lo_x + (double(i0 + l) + 0.5) * dx - x) * inverse_h;
+          const double u = (lo_x + (first + run.offsets[l]) * dx - x) * inverse_h;
           w[l] = u * u + v2;
         }
         tables.template columns<Lanes>(w, values, count);
@@ -258,6 +263,7 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
   const detail::ImageList images = detail::list_images(p.n, workers, images_of);
   // Tasks are runs of kRun rows: a particle's row lines inside a run are integrated once.
   constexpr Index kRun = 4;
+  constexpr Index kPrefetch = 8;  // entries ahead whose particle is fetched
   const Index tasks = (ny + kRun - 1) / kRun;
   std::vector<Index> task_start, entries;
   detail::list_by_bucket(images.first.data(), images.last.data(), images.size(), tasks, workers, task_start, entries,
@@ -267,7 +273,9 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
   std::exception_ptr error;
   SPHCORE_OMP(parallel num_threads(workers))
   {
-    std::vector<double> scratch(static_cast<std::size_t>(4 * nx + 2 * lanes::kWidth));
+    std::vector<double> scratch(static_cast<std::size_t>(5 * nx + 3 * lanes::kWidth));
+    double* offsets = scratch.data() + 4 * nx + 2 * lanes::kWidth;
+    for (Index l = 0; l < nx + lanes::kWidth; ++l) offsets[l] = double(l);
     SPHCORE_OMP_FOR(schedule(dynamic, 1))
     for (Index task = 0; task < tasks; ++task) {
       if (interrupt.stopped()) continue;
@@ -280,9 +288,20 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
                                    scratch.data(),
                                    scratch.data() + nx,
                                    scratch.data() + 2 * nx,
-                                   scratch.data() + 3 * nx + lanes::kWidth};
+                                   scratch.data() + 3 * nx + lanes::kWidth,
+                                   offsets};
         auto visit = [&](auto method_tag, auto lanes_type) {
-          for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
+          const Index e_end = task_start[task + 1];
+          for (Index e = task_start[task]; e < e_end; ++e) {
+            // The particles of a task lie anywhere in the arrays: fetch those a few entries on
+            // while this one is drawn (5-10 % of the pencil's time at N = 1e6).
+            if (e + kPrefetch < e_end) {
+              const Index ahead = images.particle[entries[e + kPrefetch]];
+              __builtin_prefetch(p.x + ahead);
+              __builtin_prefetch(p.y + ahead);
+              __builtin_prefetch(p.coefficients + ahead * nf);
+              if (p.h_count > 1) __builtin_prefetch(p.h + ahead);
+            }
             const Index entry = entries[e], j = images.particle[entry];
             detail::project_run<decltype(method_tag)::value, decltype(lanes_type)>(
                 tables, g, run, p.x[j], p.y[j] + images.shift[entry], h_of(j), p.coefficients + j * nf, nf,
