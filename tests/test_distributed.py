@@ -40,7 +40,7 @@ def client():
     """Two single-threaded worker processes for the whole module, the default scheduler of every
     compute here; closed (client first) at the end."""
     cluster = LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
     )
     with cluster, Client(cluster) as c:
         yield c

@@ -483,7 +483,7 @@ def _scheduler(args: argparse.Namespace) -> Iterator[_Scheduler]:
                 cluster = distributed.LocalCluster(
                     n_workers=args.workers,
                     threads_per_worker=1,
-                    dashboard_address=None,
+                    dashboard_address=":0",  # any free port: 8787 may be taken
                     silence_logs=logging.ERROR,
                 )
             except Exception as error:  # noqa: BLE001  (whatever stops it, said in one line)
