@@ -29,7 +29,7 @@ MODULES = [
     "sphcore._slices",
     "sphcore._smoothing_lengths",
     "sphcore._vector_calculus",
-    "sphcore.io",
+    "sphcore.io._read",
     "sphcore.kernels",
     "sphcore.plot",
 ]
@@ -38,7 +38,7 @@ MODULES = [
 DRAWING = {"sphcore.plot"}
 #: Modules whose examples need optional packages (skipped without them): sphcore.io's write and
 #: read a small snapshot with h5py and dask.
-NEEDS = {"sphcore.io": ("h5py", "dask.array")}
+NEEDS = {"sphcore.io._read": ("h5py", "dask.array")}
 FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 
 
