@@ -11,7 +11,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validation import _describe
+from .._validation import _describe, require_count
 from ._settings import (
     _NUMBERED,
     PART_TYPES,
@@ -81,15 +81,19 @@ def _require_part_type(value: Any) -> int:
 
 
 def _require_chunks(value: Any) -> int | Literal["auto"]:
+    """Particles per block: "auto", or a count as require_count takes it (the messages name
+    "auto" too)."""
+    expected = '`chunks` must be a number of particles >= 1 or "auto"'
     if isinstance(value, str):
         if value == "auto":
             return "auto"
-        raise ValueError(f'`chunks` must be a number of particles >= 1 or "auto", got {value!r}')
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f'`chunks` must be a number of particles >= 1 or "auto", got {_describe(value)}')
-    if int(value) < 1:
-        raise ValueError(f'`chunks` must be a number of particles >= 1 or "auto", got {value!r}')
-    return int(value)
+        raise ValueError(f"{expected}, got {value!r}")
+    try:
+        return require_count("chunks", value)
+    except TypeError:
+        raise TypeError(f"{expected}, got {_describe(value)}") from None
+    except ValueError:
+        raise ValueError(f"{expected}, got {value!r}") from None
 
 
 # -- files -----------------------------------------------------------------------------------------

@@ -1,14 +1,19 @@
-"""The optional modules (h5py, dask), and a dataset read lazily, block by block, by any worker."""
+"""The optional modules (h5py, dask), a dataset read lazily, block by block, by any worker, and
+the layout of a snapshot's dask arrays: the files they read and the blocks of each file's rows."""
 
 from __future__ import annotations
 
 import dataclasses
 import importlib
 import os
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, Literal, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from dask.array import Array as DaskArray  # type: ignore[import-not-found, unused-ignore]
 
 
 def _missing_modules(error: ImportError) -> ImportError:
@@ -75,3 +80,51 @@ class _Rows:
 def _stamp(path: str) -> tuple[int, int]:
     status = os.stat(path)
     return (status.st_mtime_ns, status.st_size)
+
+
+# -- the layout ------------------------------------------------------------------------------------
+
+_File = TypeVar("_File")
+
+
+def _files_read(files: Sequence[_File], rows: Callable[[_File], int]) -> list[_File]:
+    """The files a snapshot's arrays are read from, of `files` (those whose group of the type has
+    ``Coordinates``), in order: the ones with particles of the type or, when none has any, the
+    first, which gives the empty arrays their shapes and dtypes."""
+    return [file for file in files if rows(file) > 0] or list(files[:1])
+
+
+def _row_blocks(rows: int, rows_per_block: int | Literal["auto"]) -> tuple[int, ...] | Literal["auto"]:
+    """The lengths of the blocks of one file's `rows`: `rows_per_block` each and the rest in the
+    last, or "auto" for dask's choice; (0,) for a file with no rows."""
+    if rows_per_block == "auto":
+        return "auto" if rows > 0 else (0,)
+    return tuple(min(rows_per_block, rows - start) for start in range(0, rows, rows_per_block)) or (0,)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Piece:
+    """One file's rows of a dataset: the file, the dataset's shape and dtype there, and the
+    lengths of the blocks its rows are split into ("auto": dask's choice)."""
+
+    path: str
+    shape: tuple[int, ...]
+    dtype: np.dtype[Any]
+    blocks: tuple[int, ...] | Literal["auto"]
+
+
+def _lazy_dataset(dask_array: Any, dataset: str, pieces: Sequence[_Piece]) -> DaskArray:
+    """The dataset `dataset` (``PartType<n>/<name>``) of each piece's file as one dask array, one
+    file's rows after the other's, in the pieces' blocks: a block never spans two files and never
+    splits a row."""
+    arrays: list[DaskArray] = []
+    for piece in pieces:
+        source = _Rows(piece.path, dataset, piece.shape, piece.dtype, _stamp(piece.path))
+        if piece.blocks == "auto":
+            chunks: tuple[Any, ...] = ("auto",) + (-1,) * (len(piece.shape) - 1)
+        else:
+            chunks = (piece.blocks, *((n,) for n in piece.shape[1:]))
+        meta = np.empty((0,) * len(piece.shape), dtype=piece.dtype)
+        arrays.append(dask_array.from_array(source, chunks=chunks, meta=meta, fancy=False))
+    joined: DaskArray = arrays[0] if len(arrays) == 1 else dask_array.concatenate(arrays, axis=0)
+    return joined

@@ -30,9 +30,11 @@ from ._header import (
     _unit_system,
 )
 from ._lazy import (
+    _files_read,
+    _lazy_dataset,
     _modules,
-    _Rows,
-    _stamp,
+    _Piece,
+    _row_blocks,
 )
 from ._settings import (
     DEFAULT_CHUNK_ROWS,
@@ -174,7 +176,6 @@ def read_hdf5(
         parts.append(found)
         if index == 0:
             first_extra = extra
-    with_particles = [found for found in parts if found.rows > 0]
     present = [found for found in parts if "Coordinates" in found.datasets]
     if not present:
         holding = [found.path for found in parts if group in found.groups]
@@ -196,16 +197,16 @@ def read_hdf5(
             f"{expected_total}"
         )
 
-    # The datasets of the first file with particles decide the names; every other such file must
-    # have them too.
-    reference = (with_particles or present)[0]
+    # The datasets of the first file read decide the names; every other one must have them too.
+    used = _files_read(present, lambda found: found.rows)
+    reference = used[0]
     names: dict[str, str | None] = {
         "positions": "Coordinates",
         "masses": "Masses" if "Masses" in reference.datasets else None,
         "h": next((n for n in SMOOTHING_LENGTH_NAMES if n in reference.datasets), None),
         "densities": next((n for n in DENSITY_NAMES if n in reference.datasets), None),
     }
-    for found in with_particles or [reference]:
+    for found in used:
         for field, name in names.items():
             if name is None:
                 continue
@@ -217,22 +218,11 @@ def read_hdf5(
             _numeric(found, name, group, (3,) if field == "positions" else ())
 
     def lazy(name: str) -> DaskArray:
-        blocks: list[DaskArray] = []
-        for found in with_particles or [reference]:
-            shape, dtype = found.datasets[name]
-            source = _Rows(found.path, f"{group}/{name}", shape, dtype, _stamp(found.path))
-            if rows_per_block == "auto" and shape[0] > 0:
-                layout: Any = ("auto",) + (-1,) * (len(shape) - 1)
-            else:
-                step = shape[0] if rows_per_block == "auto" else rows_per_block
-                starts = range(0, shape[0], max(step, 1))
-                layout = (tuple(min(step, shape[0] - s) for s in starts) or (0,),) + tuple(
-                    (n,) for n in shape[1:]
-                )
-            meta = np.empty((0,) * len(shape), dtype=dtype)
-            blocks.append(dask_array.from_array(source, chunks=layout, meta=meta, fancy=False))
-        joined: DaskArray = blocks[0] if len(blocks) == 1 else dask_array.concatenate(blocks, axis=0)
-        return joined
+        pieces = [
+            _Piece(found.path, *found.datasets[name], _row_blocks(found.rows, rows_per_block))
+            for found in used
+        ]
+        return _lazy_dataset(dask_array, f"{group}/{name}", pieces)
 
     positions = lazy("Coordinates")
     sources = {"positions": f"{group}/Coordinates"}
@@ -340,15 +330,14 @@ def read_dataset(snapshot: Snapshot, name: str) -> DaskArray:
             else:
                 found = sorted(str(n) for n in part if isinstance(part.get(n), h5py.Dataset))
             listed.append((path, int(coordinates.shape[0]), found))
-    # The files as read_hdf5 concatenates them: those with particles of the type (or, with none
-    # at all, the first holding the group), each in the blocks of the positions over its rows.
-    used = [entry for entry in listed if entry[1] > 0] or listed[:1]
+    # The files read_hdf5 reads, each in the blocks of the positions over its rows.
+    used = _files_read(listed, lambda entry: entry[1])
     if not used:
         raise ValueError(
             f"no file of the snapshot of {snapshot.files[0]!r} has `{group}/Coordinates` now: read it again"
         )
     chunks = [int(c) for c in snapshot.positions.chunks[0]]
-    blocks: list[DaskArray] = []
+    pieces: list[_Piece] = []
     for path, rows, found in used:
         if isinstance(found, list):
             raise ValueError(  # noqa: TRY004  (the files lack it: not an argument's type)
@@ -369,11 +358,5 @@ def read_dataset(snapshot: Snapshot, name: str) -> DaskArray:
                 f"{path!r} has {rows} particles of type {snapshot.part_type} now, other than when the "
                 "snapshot was read: read it again"
             )
-        source = _Rows(path, f"{group}/{name}", shape, dtype, _stamp(path))
-        meta = np.empty((0,) * len(shape), dtype=dtype)
-        trailing = tuple((n,) for n in shape[1:])
-        blocks.append(
-            dask_array.from_array(source, chunks=(tuple(layout) or (0,), *trailing), meta=meta, fancy=False)
-        )
-    joined: DaskArray = blocks[0] if len(blocks) == 1 else dask_array.concatenate(blocks, axis=0)
-    return joined
+        pieces.append(_Piece(path, shape, dtype, tuple(layout) or (0,)))
+    return _lazy_dataset(dask_array, f"{group}/{name}", pieces)
