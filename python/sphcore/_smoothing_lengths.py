@@ -203,13 +203,17 @@ def volume_per_particle(lo: FloatArray, hi: FloatArray, box: FloatArray, n: int)
 
 def _first_guess(
     points: FloatArray, m: FloatArray, kern: Kernel, box: FloatArray, eta: float, subset: Subset | None = None
-) -> FloatArray:
+) -> tuple[FloatArray, FloatArray]:
     """eta (V / N)^(1/D) with the volume per particle V / N measured locally: the ball reaching
     the k-th nearest neighbour, k the neighbours eta gives in uniform density (the whole
     bounding box, or the box, where that ball is empty); scaled by (m_j / mean m)^(1/D). With a
     `subset`, k, V / N and the mean mass are the whole set's (the particles given must then
     number more than k), and the other particles, binned with their guess but not solved for,
-    get it from an estimate of their k-th neighbour's distance."""
+    get it from an estimate of their k-th neighbour's distance.
+
+    Returns the guess and the distance to each particle's k-th neighbour it was formed from
+    (with a `subset`, an estimate for the particles not solved for; 0 for all when the whole
+    set holds fewer than two particles, and no neighbour is searched for)."""
     n, dim = points.shape
     total = n if subset is None else subset.total
     if subset is None:
@@ -217,6 +221,7 @@ def _first_guess(
     else:
         spacing = subset.spacing
     h = np.full(n, eta * spacing ** (1.0 / dim))
+    distance = np.zeros(n)
     if total >= 2:
         k = guess_neighbours(kern, dim, eta, total)
         distance = kth_neighbour_distances(points, k, box, None if subset is None else subset.targets)
@@ -224,7 +229,7 @@ def _first_guess(
         h = np.where(local > 0, local, h)
     mean = float(np.mean(m)) if subset is None else subset.mean_mass
     scaled: FloatArray = h * (m / mean) ** (1.0 / dim)
-    return scaled
+    return scaled, distance
 
 
 def _describe_failure(
@@ -657,5 +662,5 @@ def smoothing_lengths(
     if n == 0:
         return np.empty(0), np.empty(0)
     _check_solvable(points, m, kern, lengths, ratio)
-    first = _first_guess(points, m, kern, lengths, ratio) if guess is None else guess
+    first = _first_guess(points, m, kern, lengths, ratio)[0] if guess is None else guess
     return _solve(points, m, kern, lengths, ratio, tolerance, first, iterations, threads)

@@ -6,7 +6,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
-import dask
 import numpy as np
 from dask.delayed import Delayed
 from numpy.typing import NDArray
@@ -20,6 +19,7 @@ from ._common import (
     HALO_MARGIN,
     _check,
     _chunk_tasks,
+    _Graph,
     _Ref,
     _task,
 )
@@ -172,12 +172,12 @@ def _chunk_extent(plan: _ParticlePlan, positions: Any, h: Any = None) -> _Extent
 
 
 def _extent_tasks(particles: _Set, plan: _ParticlePlan) -> list[Delayed]:
-    """Each particle chunk's extent, lazily (Delayed, outside the graph being built): computed
-    with the sample, in the same pass over the chunks."""
+    """Each particle chunk's extent, lazily, computed with the sample in the same pass over the
+    chunks: in a graph of its own, as the graph being built is computed only once complete."""
+    graph = _Graph("extents")
     arrays: list[Any] = [particles.points] + ([particles.arrays["h"]] if "h" in particles.arrays else [])
-    chunks = [list(a.to_delayed().reshape(-1)) for a in arrays]
-    extent: Any = dask.delayed(_chunk_extent)  # type: ignore[attr-defined]
-    return [extent(plan, *chunk) for chunk in zip(*chunks)]
+    refs = [graph.task(_chunk_extent, plan, *chunk) for chunk in zip(*(graph.chunks(a) for a in arrays))]
+    return [graph.delayed(ref) for ref in refs]
 
 
 def _meets(extent: _Extent, bound: _Bound, plan: _ParticlePlan) -> bool:
@@ -259,8 +259,14 @@ def _plan(
     frame: FloatArray | None = None,
     periods: FloatArray | None = None,
 ) -> _ParticlePlan:
-    """A grid's, or the points', halo test (by distance); with `frame`, an image's (by axis)."""
+    """A grid's, or the points', halo test (by distance); with `frame`, an image's (by axis).
+    Particles without ``h`` (whose lengths are being solved for) take the gather mode only: the
+    reach is then the block's, their own is never read (and counts as 0)."""
     h = particles.scalars.get("h")
+    if h is None and "h" not in particles.arrays:
+        if h_mode != "gather":  # pragma: no cover
+            raise RuntimeError(f"particles without h have no reach of their own: h_mode={h_mode!r}")
+        h = 0.0
     return _ParticlePlan(
         tuple(particles.arrays),
         box,

@@ -30,7 +30,7 @@ import dask.array as da
 import numpy as np
 from numpy.typing import NDArray
 
-from .._neighbours import UNIT_BALL, kth_neighbour_distances
+from .._neighbours import kth_neighbour_distances
 from .._particles import BoxLike, KernelLike
 from .._smoothing_lengths import (
     TOL_MAX,
@@ -54,7 +54,7 @@ from .._validation import (
 from ..kernels import kernel as make_kernel
 from ._blocks import _kd_space, _sample
 from ._common import Chunked, _block_count, _chunk_tasks, _da, _delayed, _start_graph, _task
-from ._halos import _Bound, _extent_tasks, _halo, _halo_tasks, _ParticlePlan, _Target
+from ._halos import _Bound, _extent_tasks, _halo, _halo_tasks, _plan, _Target
 from ._inputs import _kernel_spec, _per_row, _points, _row_set
 from ._points import _Extent, _place, _points_target, _Queries, _QueryPlan, _split_queries
 
@@ -142,11 +142,9 @@ def _solve_block(
             if "h_guess" in halo:
                 guess, reached = halo["h_guess"].copy(), 0.0
             else:
-                guess = _first_guess(points, masses, kern, solve.box, solve.eta, subset)
-                # The k-th neighbour's distance behind each own particle's guess (its inverse).
-                scale = solve.eta * (UNIT_BALL[dim] / k) ** (1.0 / dim)
-                mine = guess[targets] / (scale * (masses[targets] / whole.mean_mass) ** (1.0 / dim))
-                reached = float(np.max(mine)) * (1.0 + 1e-9)
+                guess, distance = _first_guess(points, masses, kern, solve.box, solve.eta, subset)
+                # The search for each own particle's k-th neighbour reached that far.
+                reached = float(np.max(distance[targets])) * (1.0 + 1e-9)
             evaluated = np.zeros(n)
             h, rho = _solve(
                 points,
@@ -323,7 +321,7 @@ def smoothing_lengths(
     # The blocks, from a sample of the positions as they are wrapped into a periodic box.
     names = tuple(particles.arrays)
     # Gathered with each block's reach: its particles' own h are not known (and not read).
-    halo_plan = _ParticlePlan(names, lengths, None, lengths, False, radius, "gather", 0.0)
+    halo_plan = _plan(particles, lengths, radius, "gather")
     sample, _, (chunk_extents,) = _sample(
         points, None, n, count, "positions", lengths, [_extent_tasks(particles, halo_plan)]
     )
