@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import doctest
 import logging
+import re
 import subprocess
 import sys
 
@@ -532,6 +533,19 @@ def test_smoothing_lengths_of_few_particles_and_of_none() -> None:
     assert_lengths(got, sphcore.smoothing_lengths(x, 1.0, n_neighbours=8))
     h, rho = sd.smoothing_lengths(np.zeros((0, 3)), 1.0)
     assert h.shape == rho.shape == (0,)
+
+
+@pytest.mark.parametrize(("n", "box"), [(2, None), (3, None), (3, 1.0), (1, 1.0)])
+def test_smoothing_lengths_of_too_few_particles_fail_as_on_one_machine(n: int, box: float | None) -> None:
+    """A set too small to solve has one halo, the whole set: its error is the single machine's
+    (naming the first particle of the block that raised it)."""
+    x = uniform(n, 3, seed=17)
+    with pytest.raises(ValueError) as expected:
+        sphcore.smoothing_lengths(x, 1.0, box=box)
+    with pytest.raises(ValueError) as got:
+        dask.compute(*sd.smoothing_lengths(chunked(x, 2), chunked(np.ones(n), 2), box=box))
+    unnamed = [re.sub(r"particle \d+", "particle", str(e.value)) for e in (got, expected)]
+    assert unnamed[0] == unnamed[1]
 
 
 def test_smoothing_lengths_bad_input() -> None:

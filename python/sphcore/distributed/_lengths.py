@@ -113,8 +113,8 @@ def _solve_block(
     final: bool,
 ) -> _Result:
     """The block's own particles (`queries`, one entry per particle chunk) solved with the halo
-    `pieces` as neighbours. Not `final`: a halo too short for the solve gives ``used = inf``
-    instead of the error it causes."""
+    `pieces` as neighbours. Not `final` and a finite `reach`: a halo too short for the solve gives
+    ``used = inf`` instead of the error it causes."""
     own = np.concatenate([start + q.rows for start, q in zip(solve.starts, queries)]).astype(np.int64)
     empty = tuple((q.rows, np.zeros((0, 2))) for q in queries)
     if not own.size:
@@ -161,7 +161,7 @@ def _solve_block(
             )
             used = max(kern.radius * float(np.max(evaluated[targets])), reached)
     except (ValueError, RuntimeError):
-        if final:
+        if final or not np.isfinite(reach):  # an infinite halo has nothing longer to try
             raise
         return _Result(empty, np.inf)
     if final and used > reach:
