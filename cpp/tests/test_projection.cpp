@@ -78,6 +78,54 @@ TEST_CASE("the columns in lanes, from the uniform bins, equal the table's cells 
   check(sphcore::Exponential<double>(0.3, false), "exponential");
 }
 
+TEST_CASE("edge fluxes in batches, on every set and kernel, equal them one at a time") {
+  // Rows of edges as the pixel method forms them (one d and consecutive pieces; consecutive d and
+  // one piece), of pixels from 1e-3 h to 2 h, crossing the knots, the rim and the line d = 0.
+  auto check = [](const auto& kernel, const std::string& name) {
+    const sphcore::detail::ColumnTables tables(kernel, true);
+    const double R = tables.radius();
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (const double pixel : {1e-3, 0.02, 0.09, 0.3, 0.7, 2.0}) {
+      const int n = static_cast<int>(std::min(600.0, std::ceil(2.4 * R / pixel))) + 1;
+      std::vector<double> lines(static_cast<std::size_t>(n + 1)), out(static_cast<std::size_t>(n));
+      const double start = -1.2 * R + pixel * u(rng);
+      for (int i = 0; i <= n; ++i) lines[static_cast<std::size_t>(i)] = start + i * pixel;
+      const double y = (2 * u(rng) - 1) * R, y1 = y + pixel;
+      for (Simd s : {Simd::portable, Simd::avx2, Simd::avx512}) {
+        if (static_cast<int>(s) > static_cast<int>(sphcore::detail::simd_available())) continue;
+        const std::string set = sphcore::simd_name(s);
+        CAPTURE(name);
+        CAPTURE(set);
+        CAPTURE(pixel);
+        sphcore::detail::ColumnTables::EdgeScratch scratch(tables);
+        // One row line: d = y, pieces [lines[i], lines[i + 1]].
+        sphcore::lanes::with_lanes(s, [&](auto tag) {
+          tables.template edges<decltype(tag)>(&y, 0, lines.data(), lines.data() + 1, 1, n, out.data(), scratch);
+        });
+        for (int i = 0; i < n; ++i) {
+          const auto at = static_cast<std::size_t>(i);
+          CHECK(std::abs(out[at] - tables.edge(y, lines[at], lines[at + 1])) <= 1e-15);
+        }
+        // Column lines d = lines[i] between y and y1.
+        sphcore::lanes::with_lanes(s, [&](auto tag) {
+          tables.template edges<decltype(tag)>(lines.data(), 1, &y, &y1, 0, n, out.data(), scratch);
+        });
+        for (int i = 0; i < n; ++i) {
+          const auto at = static_cast<std::size_t>(i);
+          CHECK(std::abs(out[at] - tables.edge(lines[at], y, y1)) <= 1e-15);
+        }
+      }
+    }
+  };
+  check(sphcore::M4<double>{}, "M4");
+  check(sphcore::M6<double>{}, "M6");
+  check(sphcore::Wendland<double, 4>{}, "Wendland C4");
+  check(sphcore::Gaussian<double>{}, "Gaussian");
+  check(sphcore::Lorentzian<double>(0.01), "W_eps 0.01");
+  check(sphcore::Exponential<double>(0.3, false), "exponential");
+}
+
 TEST_CASE("the column table is the kernel's column to 1e-14 of its peak") {
   const sphcore::M4<double> m4;
   const sphcore::Lorentzian<double> weps;

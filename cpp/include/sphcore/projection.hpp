@@ -98,11 +98,25 @@ struct ImageRun {
   double* w;              // nx + 8 values
   double* values;         // nx + 8 values
   const double* offsets;  // nx + 8 values: 0, 1, 2, ...
+  double* edges;          // nx + 2 values: the pixel method's column lines
+  double* fluxes;         // nx + 2 values
+  ColumnTables::EdgeScratch* scratch;
 };
 
+// The pixel method's flux up through the row line at y (in units of h from the particle) of the
+// pixels first..last, between their column lines edges[ix - i0] and edges[ix + 1 - i0]: into
+// line[ix - i0]. (A function and not a lambda: GCC compiles a lambda apart from the lanes' code.)
+template <class Lanes>
+SPHCORE_ALWAYS_INLINE void row_line_fluxes(const ColumnTables& tables, const double* edges, Index i0, double y,
+                                           double* line, Index first, Index last, ColumnTables::EdgeScratch& scratch) {
+  if (first > last) return;
+  const double* from = edges + (first - i0);
+  tables.template edges<Lanes>(&y, 0, from, from + 1, 1, last - first + 1, line + (first - i0), scratch);
+}
+
 // One particle image at (px, py) (its y image already chosen) added to the rows of `run`, over
-// its images along x; the pencil's columns eight pixels at a time in lanes L (the pixel method
-// takes the portable lanes: it evaluates its tables point by point).
+// its images along x; the pencil's columns, and the points of the pixel method's edges, eight at
+// a time in lanes L.
 template <ProjectionMethod Method, class Lanes>
 SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const ImageGeometry& g, const ImageRun& run,
                                        double px, double py, double h, const double* c, Index nf, double weight) {
@@ -171,7 +185,9 @@ SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const ImageGe
         add(r0, i0, per_area);  // the whole support inside one pixel
         continue;
       }
-      auto edge_x = [&](Index i) { return (lo_x + double(i) * dx - x) * inverse_h; };
+      // The column lines i0..i1 + 1, in units of h from the particle.
+      double* edges = run.edges;
+      for (Index i = i0; i <= i1 + 1; ++i) edges[i - i0] = (lo_x + double(i) * dx - x) * inverse_h;
       // The pixels of row iy that the support's disc reaches, first..last (none: first > last).
       // The others have no mass inside and all their edges outside the support: their shares are
       // 0 (to rounding), and the boundary of the pixels kept, outside the support too, still has
@@ -189,43 +205,31 @@ SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const ImageGe
         first = std::max(i0, a <= double(i0) ? i0 : floor_index(a));
         last = std::min(i1, b >= double(i1) ? i1 : floor_index(b));
       };
-      // The flux up through each pixel's piece of the row line y, for pixels first..last:
-      // line[ix - i0].
-      auto horizontal = [&](double y, double* line, Index first, Index last) {
-        double a = edge_x(first);
-        for (Index ix = first; ix <= last; ++ix) {
-          const double b = edge_x(ix + 1);
-          line[ix - i0] = tables.edge(y, a, b);
-          a = b;
-        }
-      };
       double* below = run.below;
       double* above = run.above;
       double y0 = edge_y(r0);
       Index first = 0, last = 0;
       reached(r0, first, last);
-      horizontal(y0, below, first, last);
+      row_line_fluxes<Lanes>(tables, edges, i0, y0, below, first, last, *run.scratch);
       for (Index iy = r0; iy <= r1; ++iy) {
         const double y1 = edge_y(iy + 1);
         Index next_first = 0, next_last = 0;
         reached(iy + 1, next_first, next_last);
         // The line between this row and the next, for the pixels of either.
-        if (first > last)
-          horizontal(y1, above, next_first, next_last);
-        else if (next_first > next_last)
-          horizontal(y1, above, first, last);
-        else
-          horizontal(y1, above, std::min(first, next_first), std::max(last, next_last));
+        const bool none = first > last, next_none = next_first > next_last;
+        const Index line_first = none ? next_first : next_none ? first : std::min(first, next_first);
+        const Index line_last = none ? next_last : next_none ? last : std::max(last, next_last);
+        row_line_fluxes<Lanes>(tables, edges, i0, y1, above, line_first, line_last, *run.scratch);
         if (first <= last) {
-          double left = tables.edge(edge_x(first), y0, y1);
+          // The flux right through the column lines first..last + 1 between the row lines.
+          double* fluxes = run.fluxes;
+          tables.template edges<Lanes>(edges + (first - i0), 1, &y0, &y1, 0, last - first + 2, fluxes, *run.scratch);
           for (Index ix = first; ix <= last; ++ix) {
-            const double right = tables.edge(edge_x(ix + 1), y0, y1);
             // Not clamped at 0: at the rim of a support the share is the difference of fluxes
             // within their accuracy (~1e-12 of the particle) of each other, and clamping would
             // break the cancellation that makes the particle's pixels sum to all of it.
-            const double share = right - left + above[ix - i0] - below[ix - i0];
+            const double share = fluxes[ix - first + 1] - fluxes[ix - first] + above[ix - i0] - below[ix - i0];
             if (share != 0) add(iy, ix, share * per_area);
-            left = right;
           }
         }
         std::swap(below, above);
@@ -273,8 +277,10 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
   std::exception_ptr error;
   SPHCORE_OMP(parallel num_threads(workers))
   {
-    std::vector<double> scratch(static_cast<std::size_t>(5 * nx + 3 * lanes::kWidth));
+    std::vector<double> scratch(static_cast<std::size_t>(7 * nx + 3 * lanes::kWidth + 4));
     double* offsets = scratch.data() + 4 * nx + 2 * lanes::kWidth;
+    double* edges = offsets + nx + lanes::kWidth;  // nx + 2 values, then nx + 2 fluxes
+    detail::ColumnTables::EdgeScratch edge_scratch(tables);
     for (Index l = 0; l < nx + lanes::kWidth; ++l) offsets[l] = double(l);
     SPHCORE_OMP_FOR(schedule(dynamic, 1))
     for (Index task = 0; task < tasks; ++task) {
@@ -289,7 +295,10 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
                                    scratch.data() + nx,
                                    scratch.data() + 2 * nx,
                                    scratch.data() + 3 * nx + lanes::kWidth,
-                                   offsets};
+                                   offsets,
+                                   edges,
+                                   edges + nx + 2,
+                                   &edge_scratch};
         auto visit = [&](auto method_tag, auto lanes_type) {
           const Index e_end = task_start[task + 1];
           for (Index e = task_start[task]; e < e_end; ++e) {
@@ -313,7 +322,7 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
         if (method == ProjectionMethod::pencil)
           lanes::with_lanes(simd, [&](auto lanes_type) { visit(Pencil{}, lanes_type); });
         else
-          visit(Pixel{}, lanes::Portable{});
+          lanes::with_lanes(simd, [&](auto lanes_type) { visit(Pixel{}, lanes_type); });
         interrupt.poll();
       } catch (...) {
         SPHCORE_OMP(critical(sphcore_projection_error))

@@ -28,6 +28,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <stdexcept>
 #include <vector>
 
@@ -63,6 +64,9 @@ class ColumnTables {
     knots_only_ = std::all_of(circles_.begin(), circles_.end(), [](const Circle& c) { return c.knot; });
     if (circles_.size() > kMaxCircles)
       throw std::invalid_argument("projections take kernels of at most 64 quadrature panels");
+    // An edge's points at most: its pieces between crossings and their parts of at most
+    // kLongest, each in two halves at most, of up to kMostPoints.
+    most_points_ = 2 * kMostPoints * (2 * Index(circles_.size()) + 2 + Index(std::ceil(4 * radius_ / kLongest)));
     const double sigma = double(kernel.sigma(3));
     column_ = RadialTable([&](double w) { return sigma * kernel.column_shape(std::sqrt(w), 3); }, breaks, kTolerance);
     if (!disc) return;
@@ -106,8 +110,57 @@ class ColumnTables {
     column_.template fast_many<L>(w, out, n, radius2_);
   }
 
+  /// Room for the points of edges(): its quadratures' points, in batches.
+  struct EdgeScratch {
+    explicit EdgeScratch(const ColumnTables& tables)
+        : capacity(std::max<Index>(4096, 4 * tables.most_points_)),
+          w(static_cast<std::size_t>(capacity + lanes::kWidth)),
+          k(w.size()),
+          c(static_cast<std::size_t>(capacity)),
+          target(c.size()) {}
+    Index capacity;
+    std::vector<double> w, k, c;  // the points' w, their K(w), and their coefficients
+    std::vector<Index> target;    // the edge each point belongs to
+    Index count = 0;
+  };
+
+  /// E(d_i; a_i, b_i) into out[i] for i < n, d_i = d[i d_step], a_i = a[i ab_step], b_i = b[i
+  /// ab_step]: what edge() gives, to rounding, with the points of all their quadratures
+  /// evaluated in lanes L, eight at a time. The edges that lie inside the support at least their
+  /// length away from its rim and from every circle (all but those near a crossing, when a pixel
+  /// is smaller than h) are recognised without a square root.
+  template <class L>
+  SPHCORE_ALWAYS_INLINE void edges(const double* d, Index d_step, const double* a, const double* b, Index ab_step,
+                                   Index n, double* out, EdgeScratch& scratch) const {
+    scratch.count = 0;
+    for (Index i = 0; i < n; ++i) {
+      const double di = d[i * d_step], ai = a[i * ab_step], bi = b[i * ab_step];
+      if (scratch.count + most_points_ > scratch.capacity) flush<L>(out, scratch);
+      PointSink sink{scratch, i};
+      const int rule = plain_rule(di, ai, bi);
+      if (rule == 0) {
+        out[i] = edge_parts(di, ai, bi, sink);
+        continue;
+      }
+      out[i] = 0;
+      plain(rule, di, ai, bi, sink);
+    }
+    flush<L>(out, scratch);
+  }
+
   /// E(d; a, b), a <= b: the flux through the edge at signed distance d from s = a to s = b.
   double edge(double d, double a, double b) const {
+    double sum = 0;
+    auto add = [&](double w, double c) { sum += c * disc_.fast(w); };
+    const double outside = edge_parts(d, a, b, add);
+    return outside + sum;
+  }
+
+ private:
+  // The points of E(d; a, b): returns the parts outside the support (in closed form) and calls
+  // emit(w, c) for the points of the quadrature of the rest, E = returned + sum c K(w).
+  template <class Emit>
+  double edge_parts(double d, double a, double b, Emit& emit) const {
     if (d == 0 || !(b > a)) return 0;
     const double d2 = d * d;
     if (d2 >= radius2_) return kOverTwoPi * (std::atan(b / d) - std::atan(a / d));
@@ -118,8 +171,8 @@ class ColumnTables {
     const double lo = std::max(a, -s_edge), hi = std::min(b, s_edge);
     if (!(lo < hi)) return sum;
     // The crossings of the circles inside (lo, hi), in increasing s, those of knots singular.
-    std::array<double, 2 * kMaxCircles + 2> at{};
-    std::array<bool, 2 * kMaxCircles + 2> singular{};
+    std::array<double, 2 * kMaxCircles + 2> at;  // not zeroed: a kilobyte per edge
+    std::array<bool, 2 * kMaxCircles + 2> singular;
     int count = 0;
     at[count] = lo;
     singular[count++] = lo == -s_edge;
@@ -154,74 +207,162 @@ class ColumnTables {
       }
       const double length = hi - lo;
       if (near >= length) {
-        if (length <= 0.003) return sum + rule<2>(d, d2, lo, hi, false, false);
-        if (length <= 0.05) return sum + rule<3>(d, d2, lo, hi, false, false);
-        if (length <= 0.15) return sum + rule<4>(d, d2, lo, hi, false, false);
+        if (length <= 0.003) {
+          rule<2>(d, d2, lo, hi, false, false, emit);
+          return sum;
+        }
+        if (length <= 0.05) {
+          rule<3>(d, d2, lo, hi, false, false, emit);
+          return sum;
+        }
+        if (length <= 0.15) {
+          rule<4>(d, d2, lo, hi, false, false, emit);
+          return sum;
+        }
       }
     }
-    for (int i = 0; i + 1 < count; ++i) sum += piece(d, d2, at[i], at[i + 1], singular[i], singular[i + 1]);
+    for (int i = 0; i + 1 < count; ++i) piece(d, d2, at[i], at[i + 1], singular[i], singular[i + 1], emit);
     return sum;
   }
 
- private:
   static constexpr std::size_t kMaxCircles = 64;
   struct Circle {
     double q2;
     bool knot;
   };
   static constexpr double kLongest = 0.5;
+  static constexpr int kMostPoints = 12;  // the largest rule of piece()
+  // The points of edge()'s rule for E(d; a, b) when the edge, widened by its length on either
+  // side, lies inside the support and crosses no circle: edge() then integrates it as one piece
+  // without a singular end (its fewer points where the kernel has no features but its knots, as
+  // there). 0 otherwise. The tests are on squares: s crosses the circle q^2 = c where
+  // c - d^2 lies between the smallest and the largest s^2 over the widened edge.
+  SPHCORE_ALWAYS_INLINE int plain_rule(double d, double a, double b) const {
+    if (d == 0 || !(b > a)) return 0;
+    const double d2 = d * d, length = b - a;
+    if (length > kLongest) return 0;
+    const double lo = a - length, hi = b + length;
+    const double s2_max = std::max(lo * lo, hi * hi), s2_min = lo < 0 && hi > 0 ? 0.0 : std::min(lo * lo, hi * hi);
+    if (!(d2 + s2_max < radius2_)) return 0;
+    for (const Circle& c : circles_) {  // in increasing q^2
+      if (c.q2 >= d2 + s2_max) break;
+      if (c.q2 > d2 + s2_min) return 0;
+    }
+    if (knots_only_ && length <= 0.15) return length <= 0.003 ? 2 : length <= 0.05 ? 3 : 4;
+    if (length <= 0.01) return 3;
+    if (length <= 0.03) return 4;
+    if (length <= 0.1) return 5;
+    if (length <= 0.15) return 6;
+    if (length <= 0.25) return 8;
+    return 12;
+  }
 
-  double flux(double d, double d2, double s) const { return d * disc_.fast(std::min(radius2_, d2 + s * s)); }
+  // The points of a plain edge (plain_rule) by its rule of `points` points.
+  template <class Emit>
+  void plain(int points, double d, double a, double b, Emit& emit) const {
+    const double d2 = d * d;
+    switch (points) {
+      case 2: return rule<2>(d, d2, a, b, false, false, emit);
+      case 3: return rule<3>(d, d2, a, b, false, false, emit);
+      case 4: return rule<4>(d, d2, a, b, false, false, emit);
+      case 5: return rule<5>(d, d2, a, b, false, false, emit);
+      case 6: return rule<6>(d, d2, a, b, false, false, emit);
+      case 8: return rule<8>(d, d2, a, b, false, false, emit);
+      default: return rule<12>(d, d2, a, b, false, false, emit);
+    }
+  }
 
-  // int_p^q d K(d^2 + s^2) ds: in pieces no longer than kLongest, those at a singular end
-  // substituted towards it.
-  double piece(double d, double d2, double p, double q, bool singular_p, bool singular_q) const {
+  // The points of int_p^q d K(d^2 + s^2) ds: in pieces no longer than kLongest, those at a
+  // singular end substituted towards it.
+  template <class Emit>
+  void piece(double d, double d2, double p, double q, bool singular_p, bool singular_q, Emit& emit) const {
     const double length = q - p;
     if (length > kLongest) {
       const int parts = static_cast<int>(std::ceil(length / kLongest));
       const double step = length / parts;
-      double sum = 0;
       for (int i = 0; i < parts; ++i) {
         const double a = i == 0 ? p : p + i * step, b = i + 1 == parts ? q : p + (i + 1) * step;
-        sum += piece(d, d2, a, b, i == 0 && singular_p, i + 1 == parts && singular_q);
+        piece(d, d2, a, b, i == 0 && singular_p, i + 1 == parts && singular_q, emit);
       }
-      return sum;
+      return;
     }
     if (singular_p && singular_q) {
       const double mid = 0.5 * (p + q);
-      return piece(d, d2, p, mid, true, false) + piece(d, d2, mid, q, false, true);
+      piece(d, d2, p, mid, true, false, emit);
+      piece(d, d2, mid, q, false, true, emit);
+      return;
     }
     // The rule's order by the piece's length in units of h, each the fewest points that keep
     // an edge within ~1e-12 of the particle's whole mass (measured against pieces of 0.01 with
     // 16 points, on every kernel of the catalogue).
-    if (length <= 0.01) return rule<3>(d, d2, p, q, singular_p, singular_q);
-    if (length <= 0.03) return rule<4>(d, d2, p, q, singular_p, singular_q);
-    if (length <= 0.1) return rule<5>(d, d2, p, q, singular_p, singular_q);
-    if (length <= 0.15) return rule<6>(d, d2, p, q, singular_p, singular_q);
-    if (length <= 0.25) return rule<8>(d, d2, p, q, singular_p, singular_q);
-    return rule<12>(d, d2, p, q, singular_p, singular_q);
+    if (length <= 0.01) return rule<3>(d, d2, p, q, singular_p, singular_q, emit);
+    if (length <= 0.03) return rule<4>(d, d2, p, q, singular_p, singular_q, emit);
+    if (length <= 0.1) return rule<5>(d, d2, p, q, singular_p, singular_q, emit);
+    if (length <= 0.15) return rule<6>(d, d2, p, q, singular_p, singular_q, emit);
+    if (length <= 0.25) return rule<8>(d, d2, p, q, singular_p, singular_q, emit);
+    return rule<12>(d, d2, p, q, singular_p, singular_q, emit);
   }
 
-  template <std::size_t N>
-  double rule(double d, double d2, double p, double q, bool singular_p, bool singular_q) const {
+  // The N points of Gauss-Legendre over [p, q] (towards a singular end, s = end -+ length
+  // tau^2, tau in [0, 1], ds = 2 length tau dtau), each emitted as (w, its coefficient).
+  template <std::size_t N, class Emit>
+  void rule(double d, double d2, double p, double q, bool singular_p, bool singular_q, Emit& emit) const {
     const GaussLegendre<N>& gl = GaussLegendre<N>::instance();
     const double length = q - p;
-    double sum = 0;
     if (!singular_p && !singular_q) {
-      const double half = 0.5 * length, centre = 0.5 * (p + q);
-      for (std::size_t i = 0; i < N; ++i) sum += gl.weights[i] * flux(d, d2, centre + half * gl.nodes[i]);
-      return half * sum;
+      const double half = 0.5 * length, centre = 0.5 * (p + q), scale = half * d;
+      for (std::size_t i = 0; i < N; ++i) {
+        const double s = centre + half * gl.nodes[i];
+        emit(std::min(radius2_, d2 + s * s), scale * gl.weights[i]);
+      }
+      return;
     }
-    // s = end -+ length tau^2, tau in [0, 1], ds = 2 length tau dtau.
-    const double end = singular_q ? q : p, sign = singular_q ? -1.0 : 1.0;
+    const double end = singular_q ? q : p, sign = singular_q ? -1.0 : 1.0, scale = length * d;
     for (std::size_t i = 0; i < N; ++i) {
-      const double tau = 0.5 * (1 + gl.nodes[i]);
-      sum += gl.weights[i] * tau * flux(d, d2, end + sign * length * tau * tau);
+      const double tau = 0.5 * (1 + gl.nodes[i]);  // 2 length tau dtau, with dtau = dx / 2 on [-1, 1]
+      const double s = end + sign * length * tau * tau;
+      emit(std::min(radius2_, d2 + s * s), scale * gl.weights[i] * tau);
     }
-    return length * sum;  // 2 length tau dtau, with dtau = dx / 2 on [-1, 1]
+  }
+
+  // Collects the points of one edge (its index) into the scratch.
+  struct PointSink {
+    EdgeScratch& scratch;
+    Index edge;
+    SPHCORE_ALWAYS_INLINE void operator()(double w, double c) const {
+      const Index at = scratch.count++;
+      scratch.w[at] = w;
+      scratch.c[at] = c;
+      scratch.target[at] = edge;
+    }
+  };
+
+  // K at the points collected, in lanes L, each times its coefficient added to its edge.
+  template <class L>
+  SPHCORE_ALWAYS_INLINE void flush(double* out, EdgeScratch& scratch) const {
+    const Index count = scratch.count;
+    if (count == 0) return;
+    double* w = scratch.w.data();
+    for (Index j = count; j < count + lanes::kWidth; ++j) w[j] = 0;
+    double* k = scratch.k.data();
+    disc_.template fast_many<L>(w, k, count, std::numeric_limits<double>::infinity());
+    // An edge's points are consecutive: summed in a register, not through its output.
+    Index edge = scratch.target[0];
+    double sum = 0;
+    for (Index j = 0; j < count; ++j) {
+      if (scratch.target[j] != edge) {
+        out[edge] += sum;
+        edge = scratch.target[j];
+        sum = 0;
+      }
+      sum += scratch.c[j] * k[j];
+    }
+    out[edge] += sum;
+    scratch.count = 0;
   }
 
   double radius_ = 0, radius2_ = 0;
+  Index most_points_ = 0;  // the most points of one edge's quadrature
   bool has_disc_ = false;
   bool knots_only_ = false;      // no quadrature panels but the knots: a piecewise polynomial kernel
   std::vector<Circle> circles_;  // the squared panel radii inside the support, knots flagged
