@@ -307,6 +307,7 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
     grid.points[a] = coordinates[a].data();
   }
   const Simd simd = simd_selected();
+  constexpr Index kPrefetch = 8;  // entries ahead whose particle is fetched
 
   // With one field, each task sums into its thread's zeroed copy of its points, rows padded by
   // a lane group, and copies them out after: rows_per_task rows of `row` points.
@@ -346,7 +347,19 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
           // vectorises at its width); lane-wise updates in a fixed order, so every set gives the
           // same sums.
           lanes::with_lanes(simd, [&](auto) {
-            for (Index e = task_start[task]; e < task_start[task + 1]; ++e) {
+            const Index e_end = task_start[task + 1];
+            for (Index e = task_start[task]; e < e_end; ++e) {
+              // A task's particles lie anywhere in the arrays: fetch those a few entries on
+              // while this one is drawn.
+              if (e + kPrefetch < e_end) {
+                const Index ahead = images.particle[entries[e + kPrefetch]];
+                for (int a = 0; a < D; ++a) __builtin_prefetch(search.coordinate(a) + ahead);
+                if (particle_h.sorted) __builtin_prefetch(particle_h.sorted + ahead);
+                __builtin_prefetch(inverse_h.data() + ahead);
+                __builtin_prefetch(norm.data() + ahead);
+                __builtin_prefetch(weight.data() + ahead);
+                __builtin_prefetch(weighted.data() + ahead * nf);
+              }
               const Index entry = entries[e];
               const Index s = images.particle[entry];
               const double h = particle_h(s);

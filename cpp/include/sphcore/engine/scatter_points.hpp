@@ -300,6 +300,7 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
     sums.s1.assign(static_cast<std::size_t>(m * D), 0.0);
     sums.ag.assign(static_cast<std::size_t>(m * nf * D), 0.0);
   }
+  constexpr Index kPrefetch = 8;  // entries ahead whose particle is fetched
   std::exception_ptr error;
   SPHCORE_OMP_PARALLEL_FOR(schedule(dynamic, 1) num_threads(threads))
   for (Index task = 0; task < tasks; ++task) {
@@ -309,7 +310,19 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
       // The task's loops compiled for the call's instruction set (the pair loops vectorise at its
       // width; they do not depend on it, so neither do the sums).
       lanes::with_lanes(job.simd, [&](auto) {
-        for (Index k = task_start[task]; k < task_start[task + 1] && !job.interrupt->stopped(); ++k) {
+        const Index k_end = task_start[task + 1];
+        for (Index k = task_start[task]; k < k_end && !job.interrupt->stopped(); ++k) {
+          // A task's particles lie anywhere in the arrays: fetch those a few entries on while
+          // this one is summed.
+          if (k + kPrefetch < k_end) {
+            const Index ahead = images.particle[entries[k + kPrefetch]];
+            for (int a = 0; a < D; ++a) __builtin_prefetch(search.coordinate(a) + ahead);
+            __builtin_prefetch(job.reach2 + ahead);
+            __builtin_prefetch(job.inverse_h + ahead);
+            __builtin_prefetch(job.norm + ahead);
+            __builtin_prefetch(job.weight + ahead);
+            __builtin_prefetch(job.weighted + ahead * nf);
+          }
           const Index entry = entries[k];
           const Index s = images.particle[entry];
           ScatterSource<D> p{Vector<double, D>(), job.reach2[s], job.inverse_h[s],
