@@ -354,6 +354,28 @@ def test_progress_bars_and_default_names(
     assert "smoothing lengths: PartType0/SmoothingLengths as SWIFT's h, support 1.825742 h" in stdout
 
 
+def test_progress_bars_in_a_log_are_redrawn_rarely(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Into a file or a pipe the bar is redrawn every ten seconds, not ten times a second."""
+    from io import StringIO
+
+    import dask
+
+    from sphcore import _render
+
+    class Terminal(StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    def draws(stream: StringIO) -> int:
+        monkeypatch.setattr(sys, "stderr", stream)
+        slow = dask.delayed(time.sleep)(0.8)
+        _render._Local(True, 1).compute([slow], "a slow task")
+        return stream.getvalue().count("\r")
+
+    assert draws(Terminal()) >= 5
+    assert draws(StringIO()) <= 2  # the first and the last
+
+
 def test_the_figure_has_a_colour_bar_and_labelled_axes(tmp_path: Path) -> None:
     from sphcore import _render
 

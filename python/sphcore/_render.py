@@ -78,6 +78,9 @@ BYTES_PER_PIXEL = 32
 KILL_SECONDS = 0.2
 #: How often a client's results are checked for, in seconds.
 POLL_SECONDS = 0.05
+#: Seconds between redraws of a progress bar on a terminal, and when the standard error goes to
+#: a file or a pipe (where each redraw is more of the log).
+BAR_SECONDS, BAR_SECONDS_LOGGED = 0.1, 10.0
 #: The drawn image's width in inches, and the range of the dots per inch of the saved figure
 #: (chosen so that the drawn image has about as many dots as the array has pixels).
 FIGURE_WIDTH, DPI_RANGE = 5.0, (100, 600)
@@ -392,6 +395,10 @@ def _periods(snapshot: Snapshot, boundary: str) -> NDArray[np.float64]:
 # -- where the work runs ---------------------------------------------------------------------------
 
 
+def _bar_seconds() -> float:
+    return BAR_SECONDS if sys.stderr.isatty() else BAR_SECONDS_LOGGED
+
+
 class _Scheduler:
     """Computes dask arrays with a progress bar; ``block_threads`` is the thread count of each
     block's call to the single-machine code."""
@@ -424,7 +431,7 @@ class _Local(_Scheduler):
         bar: Any = contextlib.nullcontext()
         if self.progress:
             diagnostics: Any = importlib.import_module("dask.diagnostics")
-            bar = diagnostics.ProgressBar(out=sys.stderr)
+            bar = diagnostics.ProgressBar(out=sys.stderr, dt=_bar_seconds())
         with bar:
             return list(dask.compute(*arrays))
 
@@ -443,7 +450,7 @@ class _Client(_Scheduler):
             self._announce(what)
             if self.progress:
                 with contextlib.redirect_stdout(sys.stderr):  # its bar writes to stdout
-                    distributed.progress(futures, notebook=False)
+                    distributed.progress(futures, notebook=False, interval=f"{_bar_seconds()}s")
                 sys.stderr.write("\n")  # it ends its line with none
             # Waiting here rather than in gather(): Ctrl-C then finds no gather pending in the
             # client's event loop, which would report its cancellation as an unretrieved error.
