@@ -360,7 +360,7 @@ def test_progress_bars_in_a_log_are_redrawn_rarely(monkeypatch: pytest.MonkeyPat
 
     import dask
 
-    from sphcore import _render
+    from sphcore._render import _schedulers
 
     class Terminal(StringIO):
         def isatty(self) -> bool:
@@ -369,7 +369,7 @@ def test_progress_bars_in_a_log_are_redrawn_rarely(monkeypatch: pytest.MonkeyPat
     def draws(stream: StringIO) -> int:
         monkeypatch.setattr(sys, "stderr", stream)
         slow = dask.delayed(time.sleep)(0.8)
-        _render._Local(True, 1).compute([slow], "a slow task")
+        _schedulers._Local(True, 1).compute([slow], "a slow task")
         return stream.getvalue().count("\r")
 
     assert draws(Terminal()) >= 5
@@ -377,11 +377,11 @@ def test_progress_bars_in_a_log_are_redrawn_rarely(monkeypatch: pytest.MonkeyPat
 
 
 def test_the_figure_has_a_colour_bar_and_labelled_axes(tmp_path: Path) -> None:
-    from sphcore import _render
+    from sphcore._render import _images, _picture
 
-    frame = _render._Frame(axis=0, bounds=((0.0, 2.0), (0.0, 1.0)), shape=(4, 2), at=None)
+    frame = _images._Frame(axis=0, bounds=((0.0, 2.0), (0.0, 1.0)), shape=(4, 2), at=None)
     args = type("Args", (), {"log": True, "cmap": "magma", "vmin": None, "vmax": None})()
-    figure = _render._figure(
+    figure = _picture._figure(
         np.arange(1.0, 9.0).reshape(2, 4), frame, "column density", args, "a title", tmp_path / "x.npy"
     )
     (axes,) = figure.axes[:1]
@@ -475,12 +475,12 @@ def test_an_unreachable_scheduler_fails_within_the_timeout(
 def test_ctrl_c_stops_with_status_130(
     tmp_path: Path, swift: tuple[Path, dict[str, np.ndarray]], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from sphcore import _render
+    from sphcore._render import _schedulers
 
     def interrupted(self: Any, arrays: Any, what: str) -> Any:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(_render._Local, "compute", interrupted)
+    monkeypatch.setattr(_schedulers._Local, "compute", interrupted)
     path, _ = swift
     code, _, stderr = run(path, "--out", tmp_path / "x.png")
     assert code == 130 and stderr.strip() == "sphcore render: interrupted"
