@@ -143,7 +143,7 @@ class ColumnTables {
         continue;
       }
       out[i] = 0;
-      plain(rule, di, ai, bi, sink);
+      by_points(rule, di, di * di, ai, bi, false, false, sink);
     }
     flush<L>(out, scratch);
   }
@@ -206,19 +206,9 @@ class ColumnTables {
         near = std::min({near, std::abs(lo - s), std::abs(hi - s), std::abs(lo + s), std::abs(hi + s)});
       }
       const double length = hi - lo;
-      if (near >= length) {
-        if (length <= 0.003) {
-          rule<2>(d, d2, lo, hi, false, false, emit);
-          return sum;
-        }
-        if (length <= 0.05) {
-          rule<3>(d, d2, lo, hi, false, false, emit);
-          return sum;
-        }
-        if (length <= 0.15) {
-          rule<4>(d, d2, lo, hi, false, false, emit);
-          return sum;
-        }
+      if (near >= length && clear_points(length) > 0) {
+        by_points(clear_points(length), d, d2, lo, hi, false, false, emit);
+        return sum;
       }
     }
     for (int i = 0; i + 1 < count; ++i) piece(d, d2, at[i], at[i + 1], singular[i], singular[i + 1], emit);
@@ -248,7 +238,14 @@ class ColumnTables {
       if (c.q2 >= d2 + s2_max) break;
       if (c.q2 > d2 + s2_min) return 0;
     }
-    if (knots_only_ && length <= 0.15) return length <= 0.003 ? 2 : length <= 0.05 ? 3 : 4;
+    const int clear = knots_only_ ? clear_points(length) : 0;
+    return clear > 0 ? clear : piece_points(length);
+  }
+
+  // The rule's points for a piece of `length` (in units of h, at most kLongest): the fewest that
+  // keep an edge within ~1e-12 of the particle's whole mass (measured against pieces of 0.01
+  // with 16 points, on every kernel of the catalogue).
+  static int piece_points(double length) {
     if (length <= 0.01) return 3;
     if (length <= 0.03) return 4;
     if (length <= 0.1) return 5;
@@ -256,19 +253,26 @@ class ColumnTables {
     if (length <= 0.25) return 8;
     return 12;
   }
+  // The fewer points of a piece of a kernel whose only features are its knots, with no crossing
+  // within its own length of it (0: none fewer, above 0.15).
+  static int clear_points(double length) {
+    if (length > 0.15) return 0;
+    return length <= 0.003 ? 2 : length <= 0.05 ? 3 : 4;
+  }
 
-  // The points of a plain edge (plain_rule) by its rule of `points` points.
+  // The points of int_p^q d K(d^2 + s^2) ds by the rule of `points` points (those of
+  // piece_points or clear_points).
   template <class Emit>
-  void plain(int points, double d, double a, double b, Emit& emit) const {
-    const double d2 = d * d;
+  void by_points(int points, double d, double d2, double p, double q, bool singular_p, bool singular_q,
+                 Emit& emit) const {
     switch (points) {
-      case 2: return rule<2>(d, d2, a, b, false, false, emit);
-      case 3: return rule<3>(d, d2, a, b, false, false, emit);
-      case 4: return rule<4>(d, d2, a, b, false, false, emit);
-      case 5: return rule<5>(d, d2, a, b, false, false, emit);
-      case 6: return rule<6>(d, d2, a, b, false, false, emit);
-      case 8: return rule<8>(d, d2, a, b, false, false, emit);
-      default: return rule<12>(d, d2, a, b, false, false, emit);
+      case 2: return rule<2>(d, d2, p, q, singular_p, singular_q, emit);
+      case 3: return rule<3>(d, d2, p, q, singular_p, singular_q, emit);
+      case 4: return rule<4>(d, d2, p, q, singular_p, singular_q, emit);
+      case 5: return rule<5>(d, d2, p, q, singular_p, singular_q, emit);
+      case 6: return rule<6>(d, d2, p, q, singular_p, singular_q, emit);
+      case 8: return rule<8>(d, d2, p, q, singular_p, singular_q, emit);
+      default: return rule<12>(d, d2, p, q, singular_p, singular_q, emit);
     }
   }
 
@@ -292,15 +296,7 @@ class ColumnTables {
       piece(d, d2, mid, q, false, true, emit);
       return;
     }
-    // The rule's order by the piece's length in units of h, each the fewest points that keep
-    // an edge within ~1e-12 of the particle's whole mass (measured against pieces of 0.01 with
-    // 16 points, on every kernel of the catalogue).
-    if (length <= 0.01) return rule<3>(d, d2, p, q, singular_p, singular_q, emit);
-    if (length <= 0.03) return rule<4>(d, d2, p, q, singular_p, singular_q, emit);
-    if (length <= 0.1) return rule<5>(d, d2, p, q, singular_p, singular_q, emit);
-    if (length <= 0.15) return rule<6>(d, d2, p, q, singular_p, singular_q, emit);
-    if (length <= 0.25) return rule<8>(d, d2, p, q, singular_p, singular_q, emit);
-    return rule<12>(d, d2, p, q, singular_p, singular_q, emit);
+    by_points(piece_points(length), d, d2, p, q, singular_p, singular_q, emit);
   }
 
   // The N points of Gauss-Legendre over [p, q] (towards a singular end, s = end -+ length
