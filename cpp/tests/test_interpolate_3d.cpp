@@ -77,6 +77,62 @@ TEST_SUITE("interpolate") {
     }
   }
 
+  TEST_CASE("scatter_to_grid of one field, narrow and wide supports, slabs of any run, equals evaluate") {
+    // One field takes the padded copies, where a support at most two lane groups wide on the last
+    // axis is drawn as a disc of equal rows and a wider one row by row; 64 planes make the slabs
+    // of one and two threads differ (8 and 4 planes).
+    std::mt19937_64 rng(29);
+    for (bool periodic : {false, true}) {
+      CAPTURE(periodic);
+      const Problem<3> p = clustered_problem<3>(900, 1, periodic, rng);
+      const Eigen::MatrixXd A = p.A.col(0);
+      const sphcore::NeighbourSum<3> engine(p.x, p.h, 2.0, p.box);
+      const std::array<double, 3> lo{-0.05, 0.0, 0.02}, spacing{1.1 / 64, 0.06, 0.021};
+      const std::array<sphcore::Index, 3> shape{64, 17, 45};
+      const int m = 64 * 17 * 45;
+      sphcore::PointsMatrix<double, 3> at(m, 3);
+      for (int i = 0; i < shape[0]; ++i)
+        for (int j = 0; j < shape[1]; ++j)
+          for (int l = 0; l < shape[2]; ++l) {
+            const int t = (i * 17 + j) * 45 + l;
+            at(t, 0) = lo[0] + (i + 0.5) * spacing[0];
+            at(t, 1) = lo[1] + (j + 0.5) * spacing[1];
+            at(t, 2) = lo[2] + (l + 0.5) * spacing[2];
+          }
+      auto check = [&](const auto& k) {
+        for (bool normalize : {false, true}) {
+          CAPTURE(normalize);
+          std::vector<double> one(m), two(m), v(m);
+          REQUIRE(
+              engine.scatter_to_grid(k, A, p.V, lo, spacing, shape, normalize, 1, one.data(), [] { return false; }));
+          REQUIRE(
+              engine.scatter_to_grid(k, A, p.V, lo, spacing, shape, normalize, 2, two.data(), [] { return false; }));
+          CHECK(std::memcmp(one.data(), two.data(), one.size() * sizeof(double)) == 0);  // NaN where nothing reaches
+          sphcore::InterpolationOutput out;
+          out.values = v.data();
+          sphcore::InterpolationRequest request;
+          request.normalize = normalize;
+          REQUIRE(engine.evaluate(k, A, p.V, at, Eigen::VectorXd(0), request, out, [] { return false; }));
+          double scale = 0;
+          for (double x : v)
+            if (std::isfinite(x)) scale = std::max(scale, std::abs(x));
+          int compared = 0;
+          for (int t = 0; t < m; ++t) {
+            if (std::isnan(v[t])) {
+              CHECK(std::isnan(one[t]));
+              continue;
+            }
+            ++compared;
+            CHECK(std::abs(one[t] - v[t]) <= 1e-12 * scale);
+          }
+          CHECK(compared > m / 2);
+        }
+      };
+      check(sphcore::M4<double>());
+      check(sphcore::Lorentzian<double>(0.1));  // an edge jump at the support's rim
+    }
+  }
+
   TEST_CASE("scatter_to_grid in float32 is within 1e-5 of float64 and does not depend on the threads") {
     std::mt19937_64 rng(23);
     for (bool periodic : {false, true}) {

@@ -155,6 +155,66 @@ SPHCORE_ALWAYS_INLINE void scatter_row(const ScatterGrid<D, Real>& g, const Kern
   }
 }
 
+// The particle's disc on the last two axes, for a particle whose support spans at most two lane
+// groups along the last axis, with one image along it, written into a padded copy: the rows
+// i0 .. i1 of axis D - 2 (distances from c, squared distance `used` on the axes before), each
+// run over the same lane groups from the disc's first point on the last axis, a lane inside
+// the support where its squared distance is within reach2 in float64, as scatter_row decides
+// it. No square root or rounding per row and the same trip counts in every row, so the short
+// rows of a small support do not each pay for their own range. Returns false (nothing done)
+// when the support is wider than two groups.
+template <int D, class Real, class Kernel>
+SPHCORE_ALWAYS_INLINE bool scatter_disc(const ScatterGrid<D, Real>& g, const Kernel& kernel,
+                                        const ScatterParticle<D, Real>& p, Index i0, Index i1, double used, Index base,
+                                        double extent, double c) {
+  constexpr int kW = lanes::kWidth, L = D - 1;
+  constexpr Real R = Real(Kernel::radius()), outside = 2 * R + 1;
+  constexpr bool kNarrow = !std::is_same_v<Real, double>;
+  const double cz = p.position[L] + (p.image[L] != 0 ? double(p.image[L]) * g.box.length[L] : 0.0);
+  const double from = (cz - extent - g.lo[L]) * g.inverse_spacing[L] - 0.5;
+  const double to = (cz + extent - g.lo[L]) * g.inverse_spacing[L] - 0.5;
+  const Index top = g.shape[L] - 1;
+  if (!(from <= double(top) && to >= 0.0)) return true;  // no point on the last axis
+  const Index j0 = from <= 0.0 ? 0 : ceil_index(from), j1 = to >= double(top) ? top : floor_index(to);
+  if (j1 - j0 >= 2 * kW) return false;
+  if (j0 > j1) return true;
+  const int width = int(j1 - j0 + 1), groups = width > kW ? 2 : 1;
+  const double d0 = g.points[L][j0] - cz, step = g.spacing[L];
+  alignas(64) double dz[2 * kW], dz2[2 * kW];
+  alignas(64) Real dr[2 * kW];
+  for (int l = 0; l < 2 * kW; ++l) {  // the distances along the last axis, the same in every row
+    dz[l] = d0 + double(l) * step;
+    dz2[l] = l < width ? dz[l] * dz[l] : std::numeric_limits<double>::infinity();
+    dr[l] = Real(d0) + Real(l) * Real(step);
+  }
+  const Real inverse_h = p.inverse_h, norm = p.norm, A = p.weighted[0], V = p.weight;
+  const double reach2 = p.reach2;
+  for (Index i = i0; i <= i1; ++i) {
+    const double dy = g.points[L - 1][i] - c, uy = used + dy * dy;
+    const Real u = Real(uy);
+    const Index first = ((base * g.shape[L - 1] + i) - g.first_row) * g.row_stride + j0 - g.origin;
+    Real* const values = g.out + first;
+    Real* const sums = g.sums ? g.sums + first : nullptr;
+    for (int k0 = 0; k0 < groups * kW; k0 += kW) {
+      alignas(64) Real w[kW];
+      SPHCORE_OMP_SIMD
+      for (int l = 0; l < kW; ++l) {
+        const bool inside = uy + dz2[k0 + l] <= reach2;
+        const Real d = dr[k0 + l];
+        const Real r = std::sqrt(u + d * d) * inverse_h;
+        w[l] = norm * kernel.template f<D>(inside ? (kNarrow ? std::min(r, R) : r) : outside);
+      }
+      SPHCORE_OMP_SIMD
+      for (int l = 0; l < kW; ++l) values[k0 + l] += A * w[l];
+      if (sums) {
+        SPHCORE_OMP_SIMD
+        for (int l = 0; l < kW; ++l) sums[k0 + l] += V * w[l];
+      }
+    }
+  }
+  return true;
+}
+
 // The grid points of axis Axis within `extent` of the image coordinate c, and below them the
 // later axes (scatter_axis).
 template <int Axis, int D, class Real, class Kernel>
@@ -169,6 +229,9 @@ void scatter_image(const ScatterGrid<D, Real>& g, const Kernel& kernel, const Sc
   const Index i0 = from <= double(limit_lo) ? limit_lo : ceil_index(from);
   const Index i1 = to >= double(limit_hi) ? limit_hi : floor_index(to);
   if constexpr (Axis + 1 < D) {
+    if constexpr (Axis + 2 == D) {
+      if (g.padded && p.image[D - 1] != p.kWalk && scatter_disc(g, kernel, p, i0, i1, used, base, extent, c)) return;
+    }
     for (Index i = i0; i <= i1; ++i) {
       const double d = g.points[Axis][i] - c;
       scatter_axis<Axis + 1>(g, kernel, p, p0, p1, used + d * d, base * g.shape[Axis] + i);
@@ -223,6 +286,18 @@ void find_images(const ScatterGrid<D, Real>& g, ScatterParticle<D, Real>& p) {
   }
 }
 
+// The planes of axis 0 per scatter task (points of axis 0 in 1D): see scatter_to_grid.
+template <int D>
+Index scatter_run(const PerAxis<Index, D>& shape, int workers, Index bytes_per_point) {
+  if (D == 1) return 256;
+  constexpr Index kCopyBytes = Index(4) << 20, kMaxRun = 32, kTasksPerWorker = 8;
+  Index plane = shape[D - 1] + lanes::kWidth;  // a plane of a thread's padded copy, in points
+  for (int a = 1; a + 1 < D; ++a) plane *= shape[a];
+  const Index by_memory = kCopyBytes / std::max<Index>(1, plane * bytes_per_point);
+  const Index by_balance = shape[0] / (kTasksPerWorker * Index(std::max(workers, 1)));
+  return std::max<Index>(1, std::min({by_memory, by_balance, kMaxRun}));
+}
+
 // NeighbourSum::scatter_to_grid (interpolate.hpp), on the search and the sorted h. The sums, the
 // kernel and the grid are in Real (the kernel's scalar type), the positions and the pruning of
 // rows and images in float64.
@@ -261,15 +336,19 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
     inverse_h[s] = Real(1.0 / h);
     norm[s] = Real(sigma * inverse_power<D>(h));
   }
-  // Tasks are runs of points along axis 0 (single planes in 2D and 3D). Every image along axis 0
-  // of a particle whose support reaches a grid point is listed under each task it reaches, so a
-  // task visits exactly the particles that touch it, in slot order: the work is the pairs, however
-  // the smoothing lengths are spread (a list by position alone would make every task scan the
-  // particles within the largest support). The list is built on the threads, in slot order:
-  // each particle's images counted, then written, then listed under their tasks.
-  const Index run = D == 1 ? 256 : 1;
-  const Index tasks = (shape[0] + run - 1) / run;
+  // Tasks are runs of points along axis 0 (slabs of `run` planes in 2D and 3D). Every image along
+  // axis 0 of a particle whose support reaches a grid point is listed under each task it reaches,
+  // so a task visits exactly the particles that touch it, in slot order: the work is the pairs,
+  // however the smoothing lengths are spread (a list by position alone would make every task scan
+  // the particles within the largest support). The list is built on the threads, in slot order:
+  // each particle's images counted, then written, then listed under their tasks. A point's sum
+  // runs over the particles that reach it in slot order whatever the run, so the run is free:
+  // slabs of several planes fetch and set up a particle once for all its planes in the slab
+  // (2.5 times fewer visits than one plane per task), kept to 4 MiB of a thread's copy and to
+  // eight tasks per thread for the balance of clustered sets.
   const int workers = usable_threads(threads);
+  const Index run = scatter_run<D>(shape, workers, Index(sizeof(Real)) * (normalize ? 2 : 1));
+  const Index tasks = (shape[0] + run - 1) / run;
   // Calls emit(shift, first point, last point along axis 0) for each image of particle s that reaches the grid.
   auto images_of = [&](Index s, auto&& emit) {
     const double reach = R * particle_h(s);
@@ -310,11 +389,11 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
   constexpr Index kPrefetch = 8;  // entries ahead whose particle is fetched
 
   // With one field, each task sums into its thread's zeroed copy of its points, rows padded by
-  // a lane group, and copies them out after: rows_per_task rows of `row` points.
+  // a lane group, and copies them out after: plane_rows rows of `row` points per plane.
   const bool padded = nf == 1;
   const Index row = D == 1 ? run : shape[D - 1];
-  Index rows_per_task = 1;
-  for (int a = 1; a + 1 < D; ++a) rows_per_task *= shape[a];
+  Index plane_rows = 1;
+  for (int a = 1; a + 1 < D; ++a) plane_rows *= shape[a];
   const Index stride = row + lanes::kWidth;
 
   Interrupt interrupt(should_stop);
@@ -325,7 +404,7 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
       std::vector<Real> copy, copy_sums;
       ScatterGrid<D, Real> mine = grid;
       if (padded) {
-        copy.resize(static_cast<std::size_t>(rows_per_task * stride));
+        copy.resize(static_cast<std::size_t>((D == 1 ? 1 : run) * plane_rows * stride));
         if (normalize) copy_sums.resize(copy.size());
         mine.out = copy.data();
         mine.sums = normalize ? copy_sums.data() : nullptr;
@@ -340,7 +419,7 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
           if (padded) {
             std::fill(copy.begin(), copy.end(), Real(0));
             std::fill(copy_sums.begin(), copy_sums.end(), Real(0));
-            mine.first_row = D == 1 ? 0 : p0 * rows_per_task;
+            mine.first_row = D == 1 ? 0 : p0 * plane_rows;
             mine.origin = D == 1 ? p0 : 0;
           }
           // The task's loops compiled for the instruction set of the call (the row loop
@@ -372,10 +451,10 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
               scatter_axis<0>(mine, kernel, particle, p0, p1, 0.0, Index(0));
             }
           });
-          if (padded) {  // the task's points: rows_per_task rows (one run in 1D) from its copy
-            const Index count = D == 1 ? p1 - p0 : row;
-            const Index first = D == 1 ? p0 : p0 * rows_per_task * row;
-            for (Index r = 0; r < rows_per_task; ++r) {
+          if (padded) {  // the task's points: the rows of its planes (one run in 1D) from its copy
+            const Index count = D == 1 ? p1 - p0 : row, rows = D == 1 ? 1 : (p1 - p0) * plane_rows;
+            const Index first = D == 1 ? p0 : p0 * plane_rows * row;
+            for (Index r = 0; r < rows; ++r) {
               std::copy_n(copy.data() + r * stride, count, values + first + r * row);
               if (normalize) std::copy_n(copy_sums.data() + r * stride, count, kernel_sum.data() + first + r * row);
             }
