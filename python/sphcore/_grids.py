@@ -258,12 +258,11 @@ class Gridding(BinnedParticles):
             options.get(key) not in (None, False) for key in ("correction", "h_query", "diagnostics")
         )
         require_grid_method(method, single, scatter_ok)
-        # With one h for every particle the gather loop is the faster one (it shares each line of
-        # cells' candidates among the grid points on it); with h per particle scattering wins.
-        constant_h = self._h.shape[0] == 1
+        # Scattering is the faster loop whenever the options allow it, with one h (from 0.3 to 4
+        # times the grid spacing) as with h per particle: it visits only the points in a support.
         fields = require_fields("values", values, self.n)
         nf = 1 if fields.ndim == 1 else int(fields.shape[1])
-        if method == "gather" or not scatter_ok or (method == "auto" and constant_h and not single):
+        if method == "gather" or not scatter_ok:
             require_grid_size(counts, self._gather_bytes(self.dim, nf))
             gathered = dict(
                 volumes=volumes, masses=masses, densities=densities, normalize=normalize, workers=workers
@@ -395,9 +394,9 @@ def to_grid(
     method : {"auto", "scatter", "gather"}, optional
         ``"scatter"`` spreads each particle over the grid points in its support (scatter
         smoothing lengths, plain or Shepard sums only); ``"gather"`` evaluates
-        :func:`interpolate` at every point; ``"auto"`` (default) gathers when one smoothing
-        length serves every particle (the faster loop then) and otherwise scatters whenever the
-        options allow it.
+        :func:`interpolate` at every point; ``"auto"`` (default) scatters whenever the options
+        allow it (the faster loop, with one smoothing length or one per particle) and otherwise
+        gathers.
     dtype : {np.float64, np.float32}, optional
         The precision of the sums and of the result, default float64. ``np.float32`` scatters
         (with any ``h``, and only where scattering is allowed) and forms the kernel and the sums
