@@ -93,10 +93,9 @@ Index query_cell(const QueryGrid<D>& g, int a, double v) {
 // The queries in cell order (a stable counting sort, on threads): g.start[c] the first position
 // of cell c, g.order the query at each position.
 template <int D>
-void sort_queries(PointsRef<double, D> at, QueryGrid<D>& g, int threads) {
+std::vector<Index> query_keys(PointsRef<double, D> at, const QueryGrid<D>& g, int threads) {
+  (void)threads;  // unused without OpenMP
   const Index m = at.rows();
-  Index total = 1;
-  for (int a = 0; a < D; ++a) total *= g.cells[a];
   std::vector<Index> key(static_cast<std::size_t>(m));
   SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(threads))
   for (Index i = 0; i < m; ++i) {
@@ -104,7 +103,33 @@ void sort_queries(PointsRef<double, D> at, QueryGrid<D>& g, int threads) {
     for (int a = 0; a < D; ++a) k += query_cell(g, a, at(i, a)) * g.stride[a];
     key[i] = k;
   }
-  list_by_bucket(key.data(), key.data(), m, total, threads, g.start, g.order);
+  return key;
+}
+
+template <int D>
+Index cell_count(const QueryGrid<D>& g) {
+  Index total = 1;
+  for (int a = 0; a < D; ++a) total *= g.cells[a];
+  return total;
+}
+
+template <int D>
+void sort_queries(PointsRef<double, D> at, QueryGrid<D>& g, int threads) {
+  const std::vector<Index> key = query_keys(at, g, threads);
+  list_by_bucket(key.data(), key.data(), at.rows(), cell_count(g), threads, g.start, g.order);
+}
+
+// The number of cells of g that hold a query (without sorting them).
+template <int D>
+Index occupied_cells(PointsRef<double, D> at, const QueryGrid<D>& g, int threads) {
+  const std::vector<Index> key = query_keys(at, g, threads);
+  std::vector<unsigned char> held(static_cast<std::size_t>(cell_count(g)), 0);
+  Index occupied = 0;
+  for (const Index k : key) {
+    occupied += held[k] ? 0 : 1;
+    held[k] = 1;
+  }
+  return occupied;
 }
 
 // After sort_queries: the queries' coordinates in cell order.
@@ -256,13 +281,9 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
   // Cells of about the queries' mean spacing, or twice it when the queries are spread out (at most
   // a few per occupied cell, as on a grid): fewer cells to walk, a few more queries to test.
   shape_query_grid(job.at, search.box(), 1.0, g);
+  const Index occupied = occupied_cells(job.at, g, threads);
+  if (double(m) < 4.0 * double(std::max<Index>(occupied, 1))) shape_query_grid(job.at, search.box(), 2.0, g);
   sort_queries(job.at, g, threads);
-  Index occupied = 0;
-  for (std::size_t c = 0; c + 1 < g.start.size(); ++c) occupied += g.start[c + 1] > g.start[c] ? 1 : 0;
-  if (double(m) < 4.0 * double(std::max<Index>(occupied, 1))) {
-    shape_query_grid(job.at, search.box(), 2.0, g);
-    sort_queries(job.at, g, threads);
-  }
   place_queries(job.at, g, threads);
 
   // Entries: each particle image along axis 0 with the cells of axis 0 it reaches, listed under
