@@ -175,6 +175,66 @@ TEST_SUITE("interpolate") {
     }
   }
 
+  TEST_CASE("M4 with one field, its moments in registers, equals the kernel's general pair loop") {
+    // The same kernel under another type takes the general loop (f and df per lane, then sums).
+    struct GeneralM4 : sphcore::M4<double> {};
+    std::mt19937_64 rng(23);
+    for (bool per_particle : {false, true}) {
+      Problem<3> p = make_problem<3>(600, 400, per_particle, false, rng);
+      const Eigen::VectorXd column = p.A.col(0);
+      p.A = column;  // one field
+      const sphcore::NeighbourSum<3> engine(p.x, p.h, 2.0, p.box);
+      for (auto correction : {sphcore::Correction::none, sphcore::Correction::bonet_lok, sphcore::Correction::linear})
+        for (auto mode :
+             {sphcore::SmoothingMode::query, sphcore::SmoothingMode::particle, sphcore::SmoothingMode::symmetric}) {
+          if (mode == sphcore::SmoothingMode::particle && !per_particle) continue;  // the query case
+          CAPTURE(per_particle);
+          CAPTURE(int(correction));
+          CAPTURE(int(mode));
+          const Eigen::VectorXd hq = Eigen::VectorXd::Constant(1, 0.1);
+          const int m = int(p.at.rows());
+          auto run = [&](const auto& kernel, std::vector<double>& v, std::vector<double>& g, std::vector<double>& c) {
+            sphcore::InterpolationRequest request;
+            request.gradients = true;
+            request.correction = correction;
+            request.smoothing = mode;
+            v.assign(m, 0.0);
+            g.assign(m * 3, 0.0);
+            c.assign(m, 0.0);
+            sphcore::InterpolationOutput out;
+            out.values = v.data();
+            out.gradients = g.data();
+            out.condition = c.data();
+            const Eigen::VectorXd h_query = mode == sphcore::SmoothingMode::particle ? Eigen::VectorXd(0) : hq;
+            REQUIRE(engine.evaluate(kernel, p.A, p.V, p.at, h_query, request, out, [] { return false; }));
+          };
+          std::vector<double> v, g, c, vg, gg, cg;
+          run(sphcore::M4<double>(), v, g, c);
+          run(GeneralM4(), vg, gg, cg);
+          // Both are the same sums, the kernel formed with and without fused multiply-adds: a few
+          // units in the last place per pair; the corrections divide by moments of the same size.
+          const double vs = largest(vg), gs = largest(gg);
+          int compared = 0;
+          for (int i = 0; i < m; ++i) {
+            if (std::isnan(vg[i])) {
+              CHECK(std::isnan(v[i]));
+              continue;
+            }
+            // Near the largest condition accepted either may fall back to Shepard: not compared.
+            const bool corrected = std::isfinite(cg[i]);
+            if (corrected && cg[i] > 1e6) continue;
+            ++compared;
+            // A correction's rounding grows with its condition number.
+            const double amplified = corrected ? std::max(1.0, cg[i]) : 1.0;
+            CHECK(std::abs(v[i] - vg[i]) <= 1e-12 * vs * amplified);
+            for (int a = 0; a < 3; ++a) CHECK(std::abs(g[i * 3 + a] - gg[i * 3 + a]) <= 1e-12 * gs * amplified);
+            if (corrected) CHECK(c[i] == doctest::Approx(cg[i]).epsilon(1e-9 * amplified));
+          }
+          CHECK(compared > m / 4);
+        }
+    }
+  }
+
   TEST_CASE("should_stop ends an evaluation, which then returns false") {
     std::mt19937_64 rng(13);
     const Problem<3> p = make_problem<3>(2000, 200000, false, false, rng);

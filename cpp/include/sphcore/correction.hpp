@@ -40,6 +40,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "sphcore/pairs/lanes.hpp"
@@ -296,45 +297,58 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
     }
   };
   if (linear) {
-    // The covariance's upper triangle and the field moments, each pair weighted by V W / s0.
+    // The covariance's upper triangle and the field moments, each pair weighted by V W / s0;
+    // one field's moments kept in registers, more fields' in arrays.
     constexpr int U = D * (D + 1) / 2;
-    alignas(64) double upper[U][L] = {}, vw[L];
-    alignas(64) double fixed[4 * D * L] = {};  // up to four fields without an allocation
-    std::vector<double> more(nf > 4 ? static_cast<std::size_t>(nf * D * L) : 0, 0.0);
-    double* const field_part = nf > 4 ? more.data() : fixed;
-    for (std::int64_t k0 = 0; k0 < n; k0 += L) {
-      centred(k0);
-      SPHCORE_OMP_SIMD
-      for (int l = 0; l < L; ++l) {
-        const std::int64_t k = k0 + l;
-        const double vw_k = V[k] * w[k] / s0, scale_k = w[k] / s0;
-        vw[l] = k < n ? vw_k : 0.0;
-        scale[l] = k < n ? scale_k : 0.0;
-      }
-      for (int a = 0, u = 0; a < D; ++a)
-        for (int b = a; b < D; ++b, ++u) {
-          double* const up = upper[u];
-          SPHCORE_OMP_SIMD
-          for (int l = 0; l < L; ++l) up[l] += vw[l] * (e[a][l] * e[b][l]);
-        }
-      for (std::int64_t f = 0; f < nf; ++f) {
-        const double* const VA = pairs.column(2 * D + 2 + f) + k0;
-        alignas(64) double scaled[L];
+    const double inverse_s0 = 1 / s0;
+    auto pass = [&](auto single) {
+      constexpr bool kSingle = decltype(single)::value;
+      alignas(64) double upper[U][L] = {}, vw[L], first[D][L] = {};
+      alignas(64) double fixed[4 * D * L] = {};  // up to four fields without an allocation
+      std::vector<double> more(!kSingle && nf > 4 ? static_cast<std::size_t>(nf * D * L) : 0, 0.0);
+      double* const field_part = !kSingle && nf > 4 ? more.data() : fixed;
+      for (std::int64_t k0 = 0; k0 < n; k0 += L) {
+        centred(k0);
         SPHCORE_OMP_SIMD
         for (int l = 0; l < L; ++l) {
-          const double product = VA[l] * scale[l];
-          scaled[l] = k0 + l < n ? product : 0.0;
+          const std::int64_t k = k0 + l;
+          const double vw_k = V[k] * w[k] * inverse_s0, scale_k = w[k] * inverse_s0;
+          vw[l] = k < n ? vw_k : 0.0;
+          scale[l] = k < n ? scale_k : 0.0;
         }
-        for (int a = 0; a < D; ++a) {
-          double* const fp = field_part + (f * D + a) * L;
+        for (int a = 0, u = 0; a < D; ++a)
+          for (int b = a; b < D; ++b, ++u) {
+            double* const up = upper[u];
+            SPHCORE_OMP_SIMD
+            for (int l = 0; l < L; ++l) up[l] += vw[l] * (e[a][l] * e[b][l]);
+          }
+        for (std::int64_t f = 0; f < (kSingle ? 1 : nf); ++f) {
+          const double* const VA = pairs.column(2 * D + 2 + f) + k0;
+          alignas(64) double scaled[L];
           SPHCORE_OMP_SIMD
-          for (int l = 0; l < L; ++l) fp[l] += scaled[l] * e[a][l];
+          for (int l = 0; l < L; ++l) {
+            const double product = VA[l] * scale[l];
+            scaled[l] = k0 + l < n ? product : 0.0;
+          }
+          for (int a = 0; a < D; ++a) {
+            double* const fp = kSingle ? first[a] : field_part + (f * D + a) * L;
+            SPHCORE_OMP_SIMD
+            for (int l = 0; l < L; ++l) fp[l] += scaled[l] * e[a][l];
+          }
         }
       }
-    }
-    for (int a = 0, u = 0; a < D; ++a)
-      for (int b = a; b < D; ++b, ++u) out.covariance(a, b) = out.covariance(b, a) = detail::combine_lanes(upper[u]);
-    for (std::int64_t f = 0; f < nf * D; ++f) field_moments[f] = detail::combine_lanes(field_part + f * L);
+      for (int a = 0, u = 0; a < D; ++a)
+        for (int b = a; b < D; ++b, ++u) out.covariance(a, b) = out.covariance(b, a) = detail::combine_lanes(upper[u]);
+      if constexpr (kSingle) {
+        for (int a = 0; a < D; ++a) field_moments[a] = detail::combine_lanes(first[a]);
+      } else {
+        for (std::int64_t f = 0; f < nf * D; ++f) field_moments[f] = detail::combine_lanes(field_part + f * L);
+      }
+    };
+    if (nf == 1)
+      pass(std::true_type{});
+    else
+      pass(std::false_type{});
     return out;
   }
   const Vector<double, D> mean_slope = s1 / s0;

@@ -258,6 +258,19 @@ void moments_from_pairs(const Kernel& kernel, const Job<D>& job, const Vector<do
   const Index* const slot = cand.selected.data() + offset;
   const double* px[D];
   for (int a = 0; a < D; ++a) px[a] = cand.packed_x[a].data() + offset;
+  if constexpr (std::is_same_v<Kernel, M4<double>>) {
+    if (nf == 1) {  // the default kernel's gradients and first pass: in registers
+      lanes::with_lanes(job.simd, [&](auto lanes) {
+        using L = decltype(lanes);
+        MomentSums<L, D> sums;
+        sums.start();
+        m4_moments<L, D>(r2s, pw, pa, px, y, k, inverse_h, norm, sums, acc.record ? &acc.pairs : nullptr);
+        sums.store(cand.moments);
+      });
+      cand.moments.finish(acc);
+      return;
+    }
+  }
   lanes::with_lanes(job.simd, [&](auto lanes) {
     using L = decltype(lanes);
     MomentSums<L, D> sums;

@@ -3,13 +3,15 @@
 // compaction of the pairs inside the support into packed arrays (compact_group for queries
 // sharing a cell's rows, compact_range_lanes for the line path's ranges), then the kernel pass
 // with its lane partial sums (kernel_sums; m4_lanes, M4 in registers; block_moments, every moment
-// of eight pairs). The packed arrays are the same on every set, and the partial sums are combined
-// in one fixed order, so results do not depend on the thread count.
+// of eight pairs; m4_step, the same for M4 with one field, in registers). The packed arrays are
+// the same on every set, and the partial sums are combined in one fixed order, so results do not
+// depend on the thread count.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 
 #include "sphcore/engine/candidates.hpp"
 #include "sphcore/kernels.hpp"
@@ -322,6 +324,64 @@ struct MomentSums {
   }
 };
 
+// M4's full moments of eight pairs (the lanes of `live`; r^2, 1/h, the kernel's norm, y - x_j,
+// V_j and V_j A_j of one field): block_moments' sums and records (when `records` is set), with
+// the kernel, its slope and the sums in registers. The slope is df / r as there; lanes outside
+// `live` and a pair at r = 0 add nothing.
+template <class L, int D>
+SPHCORE_ALWAYS_INLINE void m4_step(const typename L::V& r2, const typename L::V& inverse_h, const typename L::V& norm,
+                                   const typename L::V (&dx)[D], const typename L::V& weight, const typename L::V& A,
+                                   lanes::Mask live, MomentSums<L, D>& sums, PairRecords<D>* records) {
+  using V = typename L::V;
+  const V one = L::set1(1), two = L::set1(2), zero = L::set1(0), quarter = L::set1(0.25);
+  const V three = L::set1(3), three_quarters = L::set1(0.75);
+  const V r = L::sqrt(r2), q = L::mul(r, inverse_h);
+  const V a = L::max(L::sub(two, q), zero), b = L::max(L::sub(one, q), zero);
+  const V a2 = L::mul(a, a), b2 = L::mul(b, b);
+  const lanes::Mask inside = L::le(q, two, live), positive = live & ~L::le(r, zero, live);
+  const V w = L::keep(live, L::mul(norm, L::fmsub(L::mul(a2, a), quarter, L::mul(b2, b))));
+  const V df = L::fmsub(three, b2, L::mul(three_quarters, a2));
+  const V slope = L::keep(positive, L::div(L::mul(L::mul(norm, inverse_h), df), r));
+  sums.count = L::add(sums.count, L::keep(inside, one));
+  sums.s0 = L::fmadd(weight, w, sums.s0);
+  sums.a0 = L::fmadd(A, w, sums.a0);
+  V g[D];
+  for (int d = 0; d < D; ++d) {
+    g[d] = L::mul(slope, dx[d]);
+    sums.s1[d] = L::fmadd(weight, g[d], sums.s1[d]);
+    sums.ag[d] = L::fmadd(A, g[d], sums.ag[d]);
+  }
+  if (records) {  // the pairs inside the support, as block_moments records them
+    PairRecords<D>& rec = *records;
+    const Index at = rec.size();  // the columns have room for a lane group past it
+    for (int d = 0; d < D; ++d) L::compress_store(rec.column(d) + at, inside, L::sub(zero, dx[d]));
+    L::compress_store(rec.column(D) + at, inside, w);
+    for (int d = 0; d < D; ++d) L::compress_store(rec.column(D + 1 + d) + at, inside, g[d]);
+    L::compress_store(rec.column(2 * D + 1) + at, inside, weight);
+    L::compress_store(rec.column(2 * D + 2) + at, inside, A);
+    rec.added(lanes::count(inside));
+  }
+}
+
+// m4_step over one query's k packed pairs (r^2 at r2s, V_j at pw, V_j A_j at pa, the positions
+// at px), read where they were packed.
+template <class L, int D>
+SPHCORE_ALWAYS_INLINE void m4_moments(const double* r2s, const double* pw, const double* pa,
+                                      const double* const (&px)[D], const Vector<double, D>& y, Index k,
+                                      double inverse_h, double norm, MomentSums<L, D>& sums, PairRecords<D>* records) {
+  using V = typename L::V;
+  const V ih = L::set1(inverse_h), nv = L::set1(norm);
+  V yv[D];
+  for (int a = 0; a < D; ++a) yv[a] = L::set1(y[a]);
+  for (Index u = 0; u < k; u += lanes::kWidth) {
+    const Index left = k - u;
+    V dx[D];
+    for (int d = 0; d < D; ++d) dx[d] = L::sub(yv[d], L::load_n(px[d] + u, left));
+    m4_step<L, D>(L::load_n(r2s + u, left), ih, nv, dx, L::load_n(pw + u, left), L::load_n(pa + u, left),
+                  lanes::live(left), sums, records);
+  }
+}
+
 // The full moments of the pairs of a block (lanes b.n.. zeroed), in the call's instruction set:
 // the kernel's scalar forms f and df run in a loop over the eight lanes (which vectorises), the
 // sums go to the lane partial sums, and with a correction each pair inside the support is
@@ -330,6 +390,15 @@ template <class L, int D, class Kernel>
 SPHCORE_ALWAYS_INLINE void block_moments(const Kernel& kernel, const PairBlock<D>& b, Index nf, MomentSums<L, D>& sums,
                                          MomentLanes<D>& m, Accumulator<D>& acc) {
   using V = typename L::V;
+  if constexpr (std::is_same_v<Kernel, M4<double>>) {
+    if (nf == 1) {  // the default kernel: in registers
+      V dx[D];
+      for (int a = 0; a < D; ++a) dx[a] = L::loadu(b.dx[a]);
+      m4_step<L, D>(L::loadu(b.r2), L::loadu(b.inverse_h), L::loadu(b.norm), dx, L::loadu(b.weight),
+                    L::loadu(b.field(0)), lanes::live(b.n), sums, acc.record ? &acc.pairs : nullptr);
+      return;
+    }
+  }
   constexpr double R = double(Kernel::radius());
   alignas(64) double w[lanes::kWidth], slope[lanes::kWidth], in[lanes::kWidth];
   SPHCORE_OMP_SIMD

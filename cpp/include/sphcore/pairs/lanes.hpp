@@ -171,6 +171,7 @@ struct Portable {
   SPHCORE_PORTABLE_BINARY(add, x + y)
   SPHCORE_PORTABLE_BINARY(sub, x - y)
   SPHCORE_PORTABLE_BINARY(mul, x * y)
+  SPHCORE_PORTABLE_BINARY(div, x / y)
   SPHCORE_PORTABLE_BINARY(max, x > y ? x : y)
 #undef SPHCORE_PORTABLE_BINARY
   // clang-format on
@@ -319,6 +320,9 @@ struct Avx2 {
   SPHCORE_TARGET_AVX2 static V mul(const V& a, const V& b) {
     return {_mm256_mul_pd(a.lo, b.lo), _mm256_mul_pd(a.hi, b.hi)};
   }
+  SPHCORE_TARGET_AVX2 static V div(const V& a, const V& b) {
+    return {_mm256_div_pd(a.lo, b.lo), _mm256_div_pd(a.hi, b.hi)};
+  }
   SPHCORE_TARGET_AVX2 static V max(const V& a, const V& b) {
     return {_mm256_max_pd(a.lo, b.lo), _mm256_max_pd(a.hi, b.hi)};
   }
@@ -430,6 +434,7 @@ struct Avx512 {
   SPHCORE_TARGET_AVX512 static V add(V a, V b) { return _mm512_add_pd(a, b); }
   SPHCORE_TARGET_AVX512 static V sub(V a, V b) { return _mm512_sub_pd(a, b); }
   SPHCORE_TARGET_AVX512 static V mul(V a, V b) { return _mm512_mul_pd(a, b); }
+  SPHCORE_TARGET_AVX512 static V div(V a, V b) { return _mm512_div_pd(a, b); }
   SPHCORE_TARGET_AVX512 static V max(V a, V b) { return _mm512_max_pd(a, b); }
   SPHCORE_TARGET_AVX512 static V fmadd(V a, V b, V c) { return _mm512_fmadd_pd(a, b, c); }
   SPHCORE_TARGET_AVX512 static V fmsub(V a, V b, V c) { return _mm512_fmsub_pd(a, b, c); }
