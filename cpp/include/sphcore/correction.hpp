@@ -204,7 +204,15 @@ class PairRecords {
   const double* column(std::int64_t c) const { return data_.data() + c * capacity_; }
   /// Takes the `count` pairs written into the columns after the current ones (the heaviest is
   /// updated in their order).
-  void added(std::int64_t count) {
+  void added(std::int64_t count) { added(count, std::numeric_limits<double>::infinity()); }
+  /// The same, told that none of them weighs more than `bound`: when none can be the heaviest,
+  /// they are not scanned.
+  void added(std::int64_t count, double bound) {
+    if (!(bound > heaviest_weight_)) {
+      size_ += count;
+      reserve(0);
+      return;
+    }
     const double* w = column(D);
     const double* V = column(2 * D + 1);
     for (std::int64_t k = size_; k < size_ + count; ++k)

@@ -359,7 +359,12 @@ SPHCORE_ALWAYS_INLINE void m4_step(const typename L::V& r2, const typename L::V&
     for (int d = 0; d < D; ++d) L::compress_store(rec.column(D + 1 + d) + at, inside, g[d]);
     L::compress_store(rec.column(2 * D + 1) + at, inside, weight);
     L::compress_store(rec.column(2 * D + 2) + at, inside, A);
-    rec.added(lanes::count(inside));
+    // The heaviest pair is looked for among these only when the heaviest of the lanes is heavier.
+    alignas(64) double vw[lanes::kWidth];
+    L::storeu(vw, L::keep(inside, L::mul(weight, w)));
+    double bound = vw[0];
+    for (int l = 1; l < lanes::kWidth; ++l) bound = std::max(bound, vw[l]);
+    rec.added(lanes::count(inside), bound);
   }
 }
 

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <exception>
 #include <initializer_list>
+#include <type_traits>
 #include <vector>
 
 #include "sphcore/detail/counting_sort.hpp"
@@ -183,9 +184,10 @@ SPHCORE_ALWAYS_INLINE bool scatter_pair(const Kernel& kernel, const double* cons
 }
 
 // The pairs of the particle image p with the sorted queries [b, e): those inside its support add
-// to the queries' sums (with Moments::full, the gradients' too: grad_y W = slope (y - x_j)).
+// to the queries' sums (with Moments::full, the gradients' too: grad_y W = slope (y - x_j)); Lean
+// sums only the fields' (when the outputs are the plain sums, without the count or the kernel's).
 // One field runs in a loop the compiler vectorises; more fields skip the pairs out of reach.
-template <Moments Mo, int D, class Kernel>
+template <Moments Mo, bool Lean, int D, class Kernel>
 void add_pairs(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<D>& p, Index nf, Index b, Index e,
                PointSums& sums) {
   constexpr bool full = Mo == Moments::full;
@@ -203,12 +205,14 @@ void add_pairs(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<
     for (Index u = b; u < e; ++u) {
       double dx[D], w, slope = 0, counted;
       scatter_pair<Mo>(kernel, x, u, p, dx, w, slope, counted);
-      count[u] += counted;
-      s0[u] += V * w;
+      if constexpr (!Lean) {
+        count[u] += counted;
+        s0[u] += V * w;
+      }
       a0[u] += A * w;
       if constexpr (full)
         for (int a = 0; a < D; ++a) {
-          s1[a * m + u] += V * (slope * dx[a]);
+          if constexpr (!Lean) s1[a * m + u] += V * (slope * dx[a]);
           ag[a * m + u] += A * (slope * dx[a]);
         }
     }
@@ -217,12 +221,14 @@ void add_pairs(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<
   for (Index u = b; u < e; ++u) {
     double dx[D], w, slope = 0, counted;
     if (!scatter_pair<Mo>(kernel, x, u, p, dx, w, slope, counted)) continue;
-    count[u] += counted;
-    s0[u] += V * w;
+    if constexpr (!Lean) {
+      count[u] += counted;
+      s0[u] += V * w;
+    }
     for (Index f = 0; f < nf; ++f) a0[u * nf + f] += p.weighted[f] * w;
     if constexpr (full)
       for (int a = 0; a < D; ++a) {
-        s1[a * m + u] += V * (slope * dx[a]);
+        if constexpr (!Lean) s1[a * m + u] += V * (slope * dx[a]);
         for (Index f = 0; f < nf; ++f) ag[(f * D + a) * m + u] += p.weighted[f] * (slope * dx[a]);
       }
   }
@@ -231,11 +237,11 @@ void add_pairs(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<
 // Visits the cells of axes Axis.. within reach of the particle image p, given the squared distance
 // `used` to the cells of the earlier axes and the linear index `base` of those cells. On the last
 // axis the cells in reach are consecutive, so are their queries: one range per periodic image.
-template <Moments Mo, int Axis, int D, class Kernel>
+template <Moments Mo, bool Lean, int Axis, int D, class Kernel>
 void visit_query_cells(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<D>& p, Index nf, double used,
                        Index base, PointSums& sums) {
   if constexpr (Axis == D) {  // 1 D: the cell of axis 0
-    add_pairs<Mo>(kernel, g, p, nf, g.start[base], g.start[base + 1], sums);
+    add_pairs<Mo, Lean>(kernel, g, p, nf, g.start[base], g.start[base + 1], sums);
   } else {
     const double remaining = p.reach2 - used;
     if (remaining < 0) return;
@@ -255,13 +261,13 @@ void visit_query_cells(const Kernel& kernel, const QueryGrid<D>& g, const Scatte
       image.position[Axis] -= double(period) * g.length[Axis];
       if constexpr (Axis == D - 1) {
         const Index w1 = std::min(n - 1, w + (last - c));
-        add_pairs<Mo>(kernel, g, image, nf, g.start[base + w], g.start[base + w1 + 1], sums);
+        add_pairs<Mo, Lean>(kernel, g, image, nf, g.start[base + w], g.start[base + w1 + 1], sums);
         c += w1 - w + 1;
       } else {
         const double cell_lo = lo + double(c) * edge;
         const double d = std::max({0.0, cell_lo - x, x - (cell_lo + edge)});
         if (used + d * d <= p.reach2)
-          visit_query_cells<Mo, Axis + 1>(kernel, g, image, nf, used + d * d, base + w * g.stride[Axis], sums);
+          visit_query_cells<Mo, Lean, Axis + 1>(kernel, g, image, nf, used + d * d, base + w * g.stride[Axis], sums);
         ++c;
       }
     }
@@ -322,6 +328,9 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
     sums.ag.assign(static_cast<std::size_t>(m * nf * D), 0.0);
   }
   constexpr Index kPrefetch = 8;  // entries ahead whose particle is fetched
+  // The plain sums need neither the count nor the kernel's sums (nor its slopes').
+  const bool lean = !job.request.normalize && job.request.correction == Correction::none &&
+                    job.out.neighbours == nullptr && job.out.kernel_sum == nullptr;
   std::exception_ptr error;
   SPHCORE_OMP_PARALLEL_FOR(schedule(dynamic, 1) num_threads(threads))
   for (Index task = 0; task < tasks; ++task) {
@@ -330,7 +339,8 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
       const Index c0 = task * run, c1 = std::min(n0, c0 + run) - 1;
       // The task's loops compiled for the call's instruction set (the pair loops vectorise at its
       // width; they do not depend on it, so neither do the sums).
-      lanes::with_lanes(job.simd, [&](auto) {
+      auto walk = [&](auto lean) {
+        constexpr bool kLean = decltype(lean)::value;
         const Index k_end = task_start[task + 1];
         for (Index k = task_start[task]; k < k_end && !job.interrupt->stopped(); ++k) {
           // A task's particles lie anywhere in the arrays: fetch those a few entries on while
@@ -354,10 +364,16 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
             const double cell_lo = lo0 + double(c) * edge0;
             const double d = std::max({0.0, cell_lo - p.position[0], p.position[0] - (cell_lo + edge0)});
             if (d * d > p.reach2) continue;
-            visit_query_cells<Mo, 1>(kernel, g, p, nf, d * d, c * g.stride[0], sums);
+            visit_query_cells<Mo, kLean, 1>(kernel, g, p, nf, d * d, c * g.stride[0], sums);
           }
           job.interrupt->poll();  // a task can hold many particles: each one is a unit of work
         }
+      };
+      lanes::with_lanes(job.simd, [&](auto) {
+        if (lean)
+          walk(std::true_type{});
+        else
+          walk(std::false_type{});
       });
     } catch (...) {
       SPHCORE_OMP(critical(sphcore_scatter_points_error))
