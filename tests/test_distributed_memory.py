@@ -58,6 +58,17 @@ BYTES_PER_PARTICLE = 8 * (3 + 1 + 1 + FIELDS)
 #: each piece taken from them.
 PIXELS, BLOCKS = 256, 128
 BOUNDS = [(0.0, 1.0), (0.0, 1.0)]
+#: The workers' memory thresholds, as fractions of LIMIT. A block's call allocates up to ~110 MiB
+#: (29 % of the limit) while it runs, on top of what the worker keeps: with Dask's defaults (spill
+#: at 70 %, pause at 80 %) a worker could reach its nanny's 95 % and be restarted, as it was on a
+#: machine of this kind. Spilling and pausing earlier leave room for one call; the nanny does not
+#: restart, so the test itself holds the peak under the limit and requires that no worker died.
+MEMORY = {
+    "distributed.worker.memory.target": 0.45,
+    "distributed.worker.memory.spill": 0.55,
+    "distributed.worker.memory.pause": 0.65,
+    "distributed.worker.memory.terminate": False,
+}
 
 # The clustered set: a Plummer sphere of scale length A truncated at TRUNCATION, centred in the
 # unit cube, holding 85 % of the particles, and a uniform background (15 %); h from the number
@@ -232,6 +243,12 @@ def peak_memory():
     raise RuntimeError("no VmHWM in /proc/self/status")
 
 
+def thresholds(dask_worker):
+    """This worker's memory thresholds (target, spill, pause) as fractions of its limit."""
+    manager = dask_worker.memory_manager
+    return (manager.memory_target_fraction, manager.memory_spill_fraction, manager.memory_pause_fraction)
+
+
 def spilled(dask_worker):
     """Bytes this worker wrote to its spill directory, and read back, so far."""
     metrics = getattr(dask_worker.data, "cumulative_metrics", {})
@@ -246,16 +263,19 @@ def test_a_set_three_times_a_workers_memory_is_projected_within_its_limit(
     size = N * BYTES_PER_PARTICLE
     assert size > 3 * LIMIT  # three workers' worth: more than the two workers hold together
     shape = (PIXELS, PIXELS)
-    cluster = LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        memory_limit=LIMIT,
-        local_directory=str(tmp_path / "workers"),  # where the workers spill
-        dashboard_address=":0",
-        silence_logs=logging.ERROR,
-    )
+    with dask.config.set(MEMORY):  # the nannies pass it on to their workers
+        cluster = LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            memory_limit=LIMIT,
+            local_directory=str(tmp_path / "workers"),  # where the workers spill
+            dashboard_address=":0",
+            silence_logs=logging.ERROR,
+        )
     with cluster, Client(cluster) as client:
+        wanted = tuple(MEMORY[f"distributed.worker.memory.{name}"] for name in ("target", "spill", "pause"))
+        assert set(client.run(thresholds).values()) == {wanted}
         write_store(store)
         pids = client.run(reset_peak)
         # A bounded wait: a worker that cannot get under its pause threshold waits for ever.

@@ -197,7 +197,7 @@ def _ball_ranges(level: _Level, points: FloatArray, radius: FloatArray, w: int) 
                 np.maximum(unwrapped * width - offset, offset - (unwrapped + 1) * width) - MARGIN * width, 0.0
             )
             if level.periodic[axis]:
-                index = unwrapped % count
+                index = np.mod(unwrapped, count)
                 inside = np.ones(index.shape, dtype=bool)
             else:
                 index = unwrapped

@@ -23,9 +23,9 @@ zero for ``q > R``. The shape functions are complex-safe (branches are chosen by
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Hashable, Sequence
 from functools import cache
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -361,7 +361,7 @@ class _Exponential(_KernelDefinition):
         while x < 1.0:
             edges_d.append(x)
             x *= 2.0
-        return 2.0 * np.array(edges_d)
+        return np.array(edges_d, dtype=np.float64) * 2.0
 
     def _shape(self, q: Array, order: int, dim: int) -> Array:
         d = q / 2
@@ -443,7 +443,7 @@ class _LorentzianSmooth(_KernelDefinition):
             edges_d.append(x)
             x *= 2.0
         edges_d += [1.0 - 2.0**-k for k in range(2, 15)]
-        return 2.0 * np.array(edges_d)
+        return np.array(edges_d, dtype=np.float64) * 2.0
 
     def _shape(self, q: Array, order: int, dim: int) -> Array:
         d = q / 2
@@ -537,7 +537,8 @@ def _checked_definition(name: str, typed_params: tuple[tuple[str, type, Param], 
 
 
 def _definition(name: str, frozen_params: tuple[tuple[str, Param], ...]) -> _KernelDefinition:
-    return _checked_definition(name, tuple((key, type(value), value) for key, value in frozen_params))
+    typed = tuple((key, type(value), value) for key, value in frozen_params)
+    return _checked_definition(name, cast(Hashable, typed))  # the cache's key: hashable values
 
 
 def _build_definition(name: str, params: dict[str, Param]) -> _KernelDefinition:

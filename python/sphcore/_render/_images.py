@@ -208,7 +208,7 @@ def _image(
     common: dict[str, Any] = dict(kernel=args.kernel, box=box, workers=block_threads)
     x, h, m = arrays["positions"], arrays["h"], arrays["masses"]
     if args.kind == "projection":
-        options = dict(common, axis=frame.axis, method=args.method or "pixel")
+        options: dict[str, Any] = dict(common, axis=frame.axis, method=args.method or "pixel")
         if field.values is None:  # sum_j m_j F_j: the mass as the value, of volume 1
             return distributed.project(x, m, h, frame.bounds, frame.shape, volumes=1.0, **options)
         # sum_j m_j A_j F_j / sum_j m_j F_j: A with the volume m and a weight of 1

@@ -299,7 +299,7 @@ def lattice(dim: int, n: int, disorder: float, rng: np.random.Generator) -> Floa
     grid = np.stack(np.meshgrid(*([axis] * dim), indexing="ij"), axis=-1).reshape(-1, dim)
     if disorder > 0:
         grid = grid + rng.uniform(-disorder, disorder, size=grid.shape) / n
-    return np.mod(grid, 1.0)
+    return np.asarray(np.mod(grid, 1.0), dtype=np.float64)
 
 
 def _kernel_for(name: str, params: dict[str, Any], schedule: str | None, h_ratio: float) -> Kernel:
