@@ -208,18 +208,14 @@ class PairRecords {
   /// The same, told that none of them weighs more than `bound`: when none can be the heaviest,
   /// they are not scanned.
   void added(std::int64_t count, double bound) {
-    if (!(bound > heaviest_weight_)) {
-      size_ += count;
-      reserve(0);
-      return;
-    }
     const double* w = column(D);
     const double* V = column(2 * D + 1);
-    for (std::int64_t k = size_; k < size_ + count; ++k)
-      if (V[k] * w[k] > heaviest_weight_) {  // the first of equals
-        heaviest_weight_ = V[k] * w[k];
-        heaviest_ = k;
-      }
+    if (bound > heaviest_weight_)
+      for (std::int64_t k = size_; k < size_ + count; ++k)
+        if (V[k] * w[k] > heaviest_weight_) {  // the first of equals
+          heaviest_weight_ = V[k] * w[k];
+          heaviest_ = k;
+        }
     size_ += count;
     reserve(0);
   }
@@ -305,16 +301,18 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
     }
   };
   if (linear) {
-    // The covariance's upper triangle and the field moments, each pair weighted by V W / s0;
-    // one field's moments kept in registers, more fields' in arrays.
+    // The covariance's upper triangle and the field moments, each pair weighted by V W / s0 (one
+    // field known at compile time, so that its moments stay in registers).
     constexpr int U = D * (D + 1) / 2;
     const double inverse_s0 = 1 / s0;
     auto pass = [&](auto single) {
       constexpr bool kSingle = decltype(single)::value;
-      alignas(64) double upper[U][L] = {}, vw[L], first[D][L] = {};
-      alignas(64) double fixed[4 * D * L] = {};  // up to four fields without an allocation
-      std::vector<double> more(!kSingle && nf > 4 ? static_cast<std::size_t>(nf * D * L) : 0, 0.0);
-      double* const field_part = !kSingle && nf > 4 ? more.data() : fixed;
+      const std::int64_t fields = kSingle ? 1 : nf;
+      alignas(64) double upper[U][L] = {}, vw[L];
+      alignas(64) double fixed[4 * D * L];  // up to four fields without an allocation
+      std::vector<double> more(fields > 4 ? static_cast<std::size_t>(fields * D * L) : 0, 0.0);
+      double* const field_part = fields > 4 ? more.data() : fixed;
+      if (fields <= 4) std::fill(fixed, fixed + fields * D * L, 0.0);
       for (std::int64_t k0 = 0; k0 < n; k0 += L) {
         centred(k0);
         SPHCORE_OMP_SIMD
@@ -330,7 +328,7 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
             SPHCORE_OMP_SIMD
             for (int l = 0; l < L; ++l) up[l] += vw[l] * (e[a][l] * e[b][l]);
           }
-        for (std::int64_t f = 0; f < (kSingle ? 1 : nf); ++f) {
+        for (std::int64_t f = 0; f < fields; ++f) {
           const double* const VA = pairs.column(2 * D + 2 + f) + k0;
           alignas(64) double scaled[L];
           SPHCORE_OMP_SIMD
@@ -339,7 +337,7 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
             scaled[l] = k0 + l < n ? product : 0.0;
           }
           for (int a = 0; a < D; ++a) {
-            double* const fp = kSingle ? first[a] : field_part + (f * D + a) * L;
+            double* const fp = field_part + (f * D + a) * L;
             SPHCORE_OMP_SIMD
             for (int l = 0; l < L; ++l) fp[l] += scaled[l] * e[a][l];
           }
@@ -347,11 +345,7 @@ CentredMoments<D> centred_moments(const PairRecords<D>& pairs, double s0, const 
       }
       for (int a = 0, u = 0; a < D; ++a)
         for (int b = a; b < D; ++b, ++u) out.covariance(a, b) = out.covariance(b, a) = detail::combine_lanes(upper[u]);
-      if constexpr (kSingle) {
-        for (int a = 0; a < D; ++a) field_moments[a] = detail::combine_lanes(first[a]);
-      } else {
-        for (std::int64_t f = 0; f < nf * D; ++f) field_moments[f] = detail::combine_lanes(field_part + f * L);
-      }
+      for (std::int64_t f = 0; f < fields * D; ++f) field_moments[f] = detail::combine_lanes(field_part + f * L);
     };
     if (nf == 1)
       pass(std::true_type{});

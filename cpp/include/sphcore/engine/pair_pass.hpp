@@ -238,6 +238,19 @@ SPHCORE_ALWAYS_INLINE void kernel_sums(const Kernel& kernel, const double* r2s, 
   a0 = combine_lanes(sa);
 }
 
+// M4 in lanes, beside its scalar form pair_kernel: f(q) = (2 - q)_+^3 / 4 - (1 - q)_+^3 into f,
+// and with DF its derivative 3 (1 - q)_+^2 - 3 (2 - q)_+^2 / 4 into df, for q >= 0 (out
+// parameters: no vector crosses a function boundary by value).
+template <class L, bool DF = false>
+SPHCORE_ALWAYS_INLINE void m4_in_lanes(const typename L::V& q, typename L::V& f, typename L::V* df = nullptr) {
+  using V = typename L::V;
+  const V zero = L::set1(0);
+  const V a = L::max(L::sub(L::set1(2), q), zero), b = L::max(L::sub(L::set1(1), q), zero);
+  const V a2 = L::mul(a, a), b2 = L::mul(b, b);
+  if constexpr (DF) *df = L::fmsub(L::set1(3), b2, L::mul(L::set1(0.75), a2));
+  f = L::fmsub(L::mul(a2, a), L::set1(0.25), L::mul(b2, b));
+}
+
 template <class L, int G, bool W, int D>
 SPHCORE_ALWAYS_INLINE void m4_lanes(Candidates<D>& cand, Index slot, const Index* k, double inverse_h, bool store,
                                     double* count, double* s0, double* a0) {
@@ -246,7 +259,7 @@ SPHCORE_ALWAYS_INLINE void m4_lanes(Candidates<D>& cand, Index slot, const Index
   const double* const pw = cand.packed_weight.data();
   const double* const pa = cand.packed_field.data();
   double* const w = cand.kernel_values.data();
-  const V ih = L::set1(inverse_h), one = L::set1(1), two = L::set1(2), zero = L::set1(0), quarter = L::set1(0.25);
+  const V ih = L::set1(inverse_h), one = L::set1(1), two = L::set1(2), zero = L::set1(0);
   V c[G], sv[G], sa[G];
   Index vectors = 0;
   for (int q = 0; q < G; ++q) {
@@ -260,8 +273,9 @@ SPHCORE_ALWAYS_INLINE void m4_lanes(Candidates<D>& cand, Index slot, const Index
       const Index u = q * slot + v * lanes::kWidth;
       const lanes::Mask live = lanes::live(left);
       const V qv = L::q_from_r2(L::load_n(r2s + u, left), ih);
-      const V a = L::max(L::sub(two, qv), zero), b = L::max(L::sub(one, qv), zero);
-      const V f = L::keep(live, L::fmsub(L::mul(L::mul(a, a), a), quarter, L::mul(L::mul(b, b), b)));
+      V f;
+      m4_in_lanes<L>(qv, f);
+      f = L::keep(live, f);
       c[q] = L::add(c[q], L::keep(L::le(qv, two, live), one));
       if (W) sv[q] = L::fmadd(L::load_n(pw + u, left), f, sv[q]);
       sa[q] = L::fmadd(L::load_n(pa + u, left), f, sa[q]);
@@ -333,14 +347,12 @@ SPHCORE_ALWAYS_INLINE void m4_step(const typename L::V& r2, const typename L::V&
                                    const typename L::V (&dx)[D], const typename L::V& weight, const typename L::V& A,
                                    lanes::Mask live, MomentSums<L, D>& sums, PairRecords<D>* records) {
   using V = typename L::V;
-  const V one = L::set1(1), two = L::set1(2), zero = L::set1(0), quarter = L::set1(0.25);
-  const V three = L::set1(3), three_quarters = L::set1(0.75);
+  const V one = L::set1(1), two = L::set1(2), zero = L::set1(0);
   const V r = L::sqrt(r2), q = L::mul(r, inverse_h);
-  const V a = L::max(L::sub(two, q), zero), b = L::max(L::sub(one, q), zero);
-  const V a2 = L::mul(a, a), b2 = L::mul(b, b);
   const lanes::Mask inside = L::le(q, two, live), positive = live & ~L::le(r, zero, live);
-  const V w = L::keep(live, L::mul(norm, L::fmsub(L::mul(a2, a), quarter, L::mul(b2, b))));
-  const V df = L::fmsub(three, b2, L::mul(three_quarters, a2));
+  V f, df;
+  m4_in_lanes<L, true>(q, f, &df);
+  const V w = L::keep(live, L::mul(norm, f));
   const V slope = L::keep(positive, L::div(L::mul(L::mul(norm, inverse_h), df), r));
   sums.count = L::add(sums.count, L::keep(inside, one));
   sums.s0 = L::fmadd(weight, w, sums.s0);
