@@ -105,12 +105,13 @@ def test_bonet_lok_with_one_heavy_neighbour_among_faint_ones_falls_back():
 
 
 @pytest.mark.parametrize("correction", ["bonet_lok", "linear"])
-def test_neighbours_at_one_point_are_singular(correction):
+@pytest.mark.parametrize("h", [0.3, np.linspace(0.25, 0.35, 6)], ids=["one h", "h per particle"])
+def test_neighbours_at_one_point_are_singular(correction, h):
     x = np.full((6, 2), 0.4)
     g, diag = sphcore.gradient(
         x,
         np.arange(6.0),
-        0.3,
+        h,
         [[0.5, 0.45]],
         volumes=np.full(6, 0.1),
         correction=correction,

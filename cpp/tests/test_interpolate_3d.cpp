@@ -1,8 +1,9 @@
 // NeighbourSum in 3D against a brute-force sum over every pair (interpolate_checks.hpp): several
 // kernels, open and periodic boxes, one h and h per particle, h over two decades, every smoothing
-// mode, values, gradients and kernel sums, identical for 1 and 2 threads. Also the linear correction,
-// scatter_to_grid on clustered particles (float64 and float32), and should_stop. Run by ctest with the loops chosen at
-// run time and with each lower instruction set forced.
+// mode, values, gradients and kernel sums, identical for 1 and 2 threads. Also the corrections
+// (with h per particle on clustered particles, against their brute-force forms), scatter_to_grid
+// on clustered particles (float64 and float32), and should_stop. Run by ctest with the loops
+// chosen at run time and with each lower instruction set forced.
 #include <cstring>
 
 #include "interpolate_checks.hpp"
@@ -42,6 +43,108 @@ TEST_SUITE("interpolate") {
       CHECK(g[i * 6 + 2] == doctest::Approx(0.5).epsilon(1e-8));
     }
     CHECK(corrected > m / 4);  // most queries lie outside the cloud or at its edge
+  }
+
+  TEST_CASE("corrections with each particle's own h, on clustered particles, equal their brute-force forms") {
+    // The linear correction is the kernel-weighted least-squares fit A_j = A + grad A . d_j, here
+    // solved from its normal equations; Bonet-Lok's gradient is G^-1 (ag - (a0 / s0) s1) / s0 with
+    // G = sum V_j grad(W_j / s0) d_j^T (correction.hpp), d_j = x_j - y.
+    std::mt19937_64 rng(23);
+    for (bool periodic : {false, true}) {
+      CAPTURE(periodic);
+      const Problem<3> p = clustered_problem<3>(700, 250, periodic, rng);
+      const sphcore::M4<double> k;
+      const sphcore::NeighbourSum<3> engine(p.x, p.h, 2.0, p.box);
+      const int n = int(p.x.rows()), m = int(p.at.rows()), nf = int(p.A.cols());
+      for (auto correction : {sphcore::Correction::linear, sphcore::Correction::bonet_lok}) {
+        const bool linear = correction == sphcore::Correction::linear;
+        CAPTURE(linear);
+        std::vector<double> first_v, first_g;
+        for (int threads : {1, 2}) {
+          sphcore::InterpolationRequest request;
+          request.gradients = true;
+          request.correction = correction;
+          request.smoothing = sphcore::SmoothingMode::particle;
+          request.threads = threads;
+          std::vector<double> v(m * nf), g(m * nf * 3), cond(m);
+          std::vector<std::int64_t> count(m);
+          sphcore::InterpolationOutput out;
+          out.values = v.data();
+          out.gradients = g.data();
+          out.condition = cond.data();
+          out.neighbours = count.data();
+          REQUIRE(engine.evaluate(k, p.A, p.V, p.at, Eigen::VectorXd(0), request, out, [] { return false; }));
+          if (threads == 2) {
+            // Bit-identical for any thread count (NaN where no particle reaches).
+            CHECK(std::memcmp(first_v.data(), v.data(), v.size() * sizeof(double)) == 0);
+            CHECK(std::memcmp(first_g.data(), g.data(), g.size() * sizeof(double)) == 0);
+            continue;
+          }
+          first_v = v;
+          first_g = g;
+          int corrected = 0;
+          for (int i = 0; i < m; ++i) {
+            // The pairs of query i, by brute force.
+            double s0 = 0;
+            Eigen::Vector3d s1 = Eigen::Vector3d::Zero();
+            Eigen::Matrix4d normal = Eigen::Matrix4d::Zero();
+            Eigen::Matrix<double, 4, 2> rhs = Eigen::Matrix<double, 4, 2>::Zero();
+            Eigen::Matrix<double, 3, 2> ag = Eigen::Matrix<double, 3, 2>::Zero();
+            Eigen::Vector2d a0 = Eigen::Vector2d::Zero();
+            std::vector<std::array<double, 8>> pairs;  // d, W, grad W, V
+            std::int64_t inside = 0;
+            for (int j = 0; j < n; ++j) {
+              Eigen::Vector3d d = (p.x.row(j) - p.at.row(i)).transpose();
+              for (int a = 0; a < 3; ++a)
+                if (p.box.periodic(a)) d[a] -= p.box.length[a] * std::round(d[a] / p.box.length[a]);
+              const double r = d.norm(), h = p.h(j);
+              if (r > 2 * h) continue;
+              ++inside;
+              const double w = k.W<3>(r, h), V = p.V(j);
+              const Eigen::Vector3d grad = r > 0 ? Eigen::Vector3d(-k.dWdr<3>(r, h) / r * d) : Eigen::Vector3d::Zero();
+              s0 += V * w;
+              s1 += V * grad;
+              Eigen::Vector4d basis(1, d[0], d[1], d[2]);
+              normal += V * w * basis * basis.transpose();
+              for (int f = 0; f < nf; ++f) {
+                rhs.col(f) += V * w * p.A(j, f) * basis;
+                ag.col(f) += V * p.A(j, f) * grad;
+                a0[f] += V * p.A(j, f) * w;
+              }
+              pairs.push_back({d[0], d[1], d[2], w, grad[0], grad[1], grad[2], V});
+            }
+            CHECK(count[i] == inside);
+            if (inside < 4) CHECK(std::isinf(cond[i]));
+            if (!(cond[i] <= 1e6)) continue;  // the solves amplify rounding by the condition
+            ++corrected;
+            Eigen::Matrix<double, 2, 3> want_g;
+            Eigen::Vector2d want_v;
+            if (linear) {
+              const Eigen::Matrix<double, 4, 2> fit = normal.ldlt().solve(rhs);
+              want_v = fit.row(0).transpose();
+              want_g = fit.bottomRows(3).transpose();
+            } else {
+              Eigen::Matrix3d G = Eigen::Matrix3d::Zero();
+              for (const auto& q : pairs) {
+                const Eigen::Vector3d d(q[0], q[1], q[2]), grad(q[4], q[5], q[6]);
+                G += q[7] * (grad - q[3] * s1 / s0) / s0 * d.transpose();
+              }
+              for (int f = 0; f < nf; ++f) {
+                want_v[f] = a0[f] / s0;
+                want_g.row(f) = G.partialPivLu().solve((ag.col(f) - a0[f] / s0 * s1) / s0).transpose();
+              }
+            }
+            for (int f = 0; f < nf; ++f) {
+              const double scale = std::max(1.0, want_g.row(f).cwiseAbs().maxCoeff());
+              CHECK(std::abs(v[i * nf + f] - want_v[f]) <= 1e-10 * cond[i] * std::max(1.0, std::abs(want_v[f])));
+              for (int a = 0; a < 3; ++a)
+                CHECK(std::abs(g[(i * nf + f) * 3 + a] - want_g(f, a)) <= 1e-10 * cond[i] * scale);
+            }
+          }
+          CHECK(corrected > m / 4);
+        }
+      }
+    }
   }
 
   TEST_CASE("scatter_to_grid on clustered particles with h over two decades equals evaluate; any threads") {

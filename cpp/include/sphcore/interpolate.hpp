@@ -44,9 +44,9 @@
 // accumulators, stopping), candidates.hpp (a query's candidates on each level), pair_pass.hpp
 // (the compaction and kernel passes in lanes), point_values.hpp (values at points), moments.hpp
 // (gradients and the corrections' moments), outputs.hpp (plain, Shepard and corrected outputs),
-// line_pass.hpp (one h for all queries), scatter_points.hpp (values with each particle's
-// own h, scattered into a grid of the queries), evaluate.hpp (the driver over threads) and
-// scatter_grid.hpp (scatter onto a grid).
+// line_pass.hpp (one h for all queries), scatter_points.hpp (values, gradients and corrections
+// with each particle's own h, scattered into a grid of the queries, search/query_grid.hpp),
+// evaluate.hpp (the driver over threads) and scatter_grid.hpp (scatter onto a grid).
 #pragma once
 
 #include <Eigen/Dense>

@@ -175,10 +175,9 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
     stencil = line_stencil(search, double(Kernel::radius()) * h_query(0));
   const bool lines = stencil.usable;
 
-  // Values and gradients with each particle's own h are scattered into a grid of the queries
-  // (scatter_points.hpp), which sorts them itself; the corrections gather each query's pairs.
-  const bool scatter =
-      mode == SmoothingMode::particle && request.correction == Correction::none && !particle_h.is_constant() && n > 0;
+  // Values, gradients and corrections with each particle's own h are scattered into a grid of
+  // the queries (scatter_points.hpp), which sorts them itself.
+  const bool scatter = mode == SmoothingMode::particle && !particle_h.is_constant() && n > 0;
 
   // Queries in spatial order, by a counting sort on their cell. For the line path, also their
   // coordinates and cells (-1 outside the grid) in that order, read there in sequence.

@@ -23,9 +23,10 @@ void write_shepard(const Accumulator<D>& acc, Index nf, bool empty, double* valu
   }
 }
 
-// Writes the outputs of query i from its moments.
-template <Moments Mo, int D>
-void finish(const Job<D>& job, Index i, const Accumulator<D>& acc) {
+// Writes the outputs of query i from its moments; a correction's centred moments come from
+// centred(linear) (which also writes the linear field moments into acc.a1).
+template <Moments Mo, int D, class Centred>
+void finish(const Job<D>& job, Index i, const Accumulator<D>& acc, Centred&& centred) {
   const InterpolationRequest& req = job.request;
   const InterpolationOutput& out = job.out;
   const Index nf = job.nf;
@@ -43,8 +44,7 @@ void finish(const Job<D>& job, Index i, const Accumulator<D>& acc) {
     // Fewer than D + 1 particles in the support: both correction matrices are singular.
     if (!empty && acc.count >= D + 1) {
       const bool linear = req.correction == Correction::linear;
-      CentredMoments<D> c;  // its lane loops in the call's instruction set
-      lanes::with_lanes(job.simd, [&](auto) { c = centred_moments<D>(acc.pairs, acc.s0, acc.s1, linear, acc.a1); });
+      const CentredMoments<D> c = centred(linear);
       if (linear) {
         const double spread = c.covariance.trace();
         const Eigen::Matrix<double, D, D> unit = c.covariance / spread;  // trace 1
@@ -98,6 +98,16 @@ void finish(const Job<D>& job, Index i, const Accumulator<D>& acc) {
     if (grads)
       for (Index f = 0; f < nf * D; ++f) grads[f] = acc.ag[f];
   }
+}
+
+// The same, the centred moments from the second pass over the pairs recorded in acc.
+template <Moments Mo, int D>
+void finish(const Job<D>& job, Index i, const Accumulator<D>& acc) {
+  finish<Mo>(job, i, acc, [&](bool linear) {
+    CentredMoments<D> c;  // its lane loops in the call's instruction set
+    lanes::with_lanes(job.simd, [&](auto) { c = centred_moments<D>(acc.pairs, acc.s0, acc.s1, linear, acc.a1); });
+    return c;
+  });
 }
 
 }  // namespace detail

@@ -1,11 +1,14 @@
-// Values and gradients at arbitrary points with each particle's own smoothing length, by scattering (namespace
-// detail): the queries are sorted into a grid of cells, and each particle visits only the cells
-// its support reaches, axis by axis, with the reach left on the later axes shrunk by the distance
-// already used on the earlier ones (so the cells visited hug the sphere of its support), then tests
-// the queries of each cell in one contiguous loop. Unlike the point path (point_values.hpp), which
-// tests every particle of each level within that level's largest support of the query's cell, the
-// work follows the pairs: on clustered particles with h over decades this is what makes values at
-// points cost about what scatter_to_grid costs.
+// Values, gradients and corrected values and gradients at arbitrary points with each particle's
+// own smoothing length, by scattering (namespace detail): the queries are sorted into a grid of
+// cells (search/query_grid.hpp), and each particle visits only the cells its support reaches,
+// axis by axis, with the reach left on the later axes shrunk by the distance already used on the
+// earlier ones (so the cells visited hug the sphere of its support), then tests the queries of
+// each cell in one contiguous loop. Unlike the point path (point_values.hpp), which tests every
+// particle of each level within that level's largest support of the query's cell, the work
+// follows the pairs: on clustered particles with h over decades this is what makes values at
+// points cost about what scatter_to_grid costs. A correction, which needs each query's first sums
+// before its centred moments (correction.hpp), walks a task's particles three times over the
+// task's own sums instead of recording each query's pairs.
 //
 // Determinism: the tasks are the cells along axis 0; each particle image is listed under the tasks
 // it reaches, in slot order, and each task writes only its own queries. A query's sums are then
@@ -25,132 +28,10 @@
 #include "sphcore/detail/counting_sort.hpp"
 #include "sphcore/engine/outputs.hpp"
 #include "sphcore/engine/pair_pass.hpp"
+#include "sphcore/search/query_grid.hpp"
 
 namespace sphcore {
 namespace detail {
-
-// The queries sorted into a grid of cells (structure of arrays, in cell order).
-template <int D>
-struct QueryGrid {
-  std::array<double, D> lo{}, edge{}, length{};  // length: the period on a periodic axis, else 0
-  std::array<Index, D> cells{}, stride{};
-  std::vector<Index> start;  // the queries of cell c are the sorted queries [start[c], start[c + 1])
-  std::vector<Index> order;  // the query of each sorted position
-  std::array<std::vector<double>, D> x;
-};
-
-// The grid's shape for the queries `at` (inside the box on periodic axes): cells of about
-// `factor` times the queries' mean spacing over their bounding box (the box on periodic axes), at
-// most kMaxQueryCells in all.
-inline constexpr Index kMaxQueryCells = Index(1) << 24;
-
-template <int D>
-void shape_query_grid(PointsRef<double, D> at, const PeriodicBox<D>& box, double factor, QueryGrid<D>& g) {
-  const Index m = at.rows();
-  std::array<double, D> extent{};
-  double volume = 1;
-  int spread = 0;  // axes with a positive extent
-  for (int a = 0; a < D; ++a) {
-    if (box.periodic(a)) {
-      g.lo[a] = 0;
-      extent[a] = g.length[a] = box.length[a];
-    } else {
-      const double low = at.col(a).minCoeff(), high = at.col(a).maxCoeff();
-      g.lo[a] = low;
-      extent[a] = high - low;
-      g.length[a] = 0;
-    }
-    if (extent[a] > 0) {
-      volume *= extent[a];
-      ++spread;
-    }
-  }
-  const double spacing = spread > 0 ? std::pow(volume / double(m), 1.0 / spread) : 1.0;
-  double edge = factor * spacing;
-  for (int pass = 0; pass < 64; ++pass, edge *= 1.25) {
-    Index total = 1;
-    for (int a = 0; a < D; ++a) {
-      const double count = extent[a] > 0 ? std::floor(extent[a] / edge) : 1.0;
-      g.cells[a] = Index(std::max(1.0, std::min(count, double(kMaxQueryCells))));
-      total = total > kMaxQueryCells / g.cells[a] ? kMaxQueryCells + 1 : total * g.cells[a];
-    }
-    if (total <= kMaxQueryCells) break;
-  }
-  Index stride = 1;
-  for (int a = D - 1; a >= 0; --a) {
-    g.edge[a] = extent[a] > 0 ? extent[a] / double(g.cells[a]) : 1.0;
-    g.stride[a] = stride;
-    stride *= g.cells[a];
-  }
-}
-
-// The cell of coordinate v on axis a (clamped: the bounding box's top face is in the last cell).
-template <int D>
-Index query_cell(const QueryGrid<D>& g, int a, double v) {
-  const double c = std::floor((v - g.lo[a]) / g.edge[a]);
-  return c <= 0 ? 0 : (c >= double(g.cells[a] - 1) ? g.cells[a] - 1 : Index(c));
-}
-
-// The queries in cell order (a stable counting sort, on threads): g.start[c] the first position
-// of cell c, g.order the query at each position.
-template <int D>
-std::vector<Index> query_keys(PointsRef<double, D> at, const QueryGrid<D>& g, int threads) {
-  (void)threads;  // unused without OpenMP
-  const Index m = at.rows();
-  std::vector<Index> key(static_cast<std::size_t>(m));
-  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(threads))
-  for (Index i = 0; i < m; ++i) {
-    Index k = 0;
-    for (int a = 0; a < D; ++a) k += query_cell(g, a, at(i, a)) * g.stride[a];
-    key[i] = k;
-  }
-  return key;
-}
-
-template <int D>
-Index cell_count(const QueryGrid<D>& g) {
-  Index total = 1;
-  for (int a = 0; a < D; ++a) total *= g.cells[a];
-  return total;
-}
-
-template <int D>
-void sort_queries(PointsRef<double, D> at, QueryGrid<D>& g, int threads) {
-  const std::vector<Index> key = query_keys(at, g, threads);
-  list_by_bucket(key.data(), key.data(), at.rows(), cell_count(g), threads, g.start, g.order);
-}
-
-// The number of cells of g that hold a query (without sorting them).
-template <int D>
-Index occupied_cells(PointsRef<double, D> at, const QueryGrid<D>& g, int threads) {
-  const std::vector<Index> key = query_keys(at, g, threads);
-  std::vector<unsigned char> held(static_cast<std::size_t>(cell_count(g)), 0);
-  Index occupied = 0;
-  for (const Index k : key) {
-    occupied += held[k] ? 0 : 1;
-    held[k] = 1;
-  }
-  return occupied;
-}
-
-// After sort_queries: the queries' coordinates in cell order.
-template <int D>
-void place_queries(PointsRef<double, D> at, QueryGrid<D>& g, int threads) {
-  (void)threads;  // unused without OpenMP
-  const Index m = at.rows();
-  for (auto& column : g.x) column.resize(static_cast<std::size_t>(m));
-  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(threads))
-  for (Index t = 0; t < m; ++t)
-    for (int a = 0; a < D; ++a) g.x[a][t] = at(g.order[t], a);
-}
-
-// The per-query sums, in sorted order: count, s0 = sum V_j W and a0 = sum V_j A_j W (F per query);
-// for gradients also s1 = sum V_j grad W and ag = sum V_j A_j grad W, axis-major (s1[a m + u],
-// ag[(f D + a) m + u]) so that the pair loop reads them in sequence.
-struct PointSums {
-  std::vector<double> count, s0, a0, s1, ag;
-  Index m = 0;
-};
 
 // One particle image for the cell walk: its position, its support and its weights.
 template <int D>
@@ -183,72 +64,216 @@ SPHCORE_ALWAYS_INLINE bool scatter_pair(const Kernel& kernel, const double* cons
   return inside;
 }
 
-// The pairs of the particle image p with the sorted queries [b, e): those inside its support add
-// to the queries' sums (with Moments::full, the gradients' too: grad_y W = slope (y - x_j)); Lean
-// sums only the fields' (when the outputs are the plain sums, without the count or the kernel's).
-// One field runs in a loop the compiler vectorises; more fields skip the pairs out of reach.
-template <Moments Mo, bool Lean, int D, class Kernel>
-void add_pairs(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<D>& p, Index nf, Index b, Index e,
-               PointSums& sums) {
-  constexpr bool full = Mo == Moments::full;
-  const double V = p.weight, A = p.weighted[0];
-  double* const count = sums.count.data();
-  double* const s0 = sums.s0.data();
-  double* const a0 = sums.a0.data();
-  double* const s1 = sums.s1.data();
-  double* const ag = sums.ag.data();
-  const Index m = sums.m;
-  const double* x[D];
-  for (int a = 0; a < D; ++a) x[a] = g.x[a].data();
-  if (nf == 1) {
-    SPHCORE_OMP_SIMD
+// The sums of one task's queries, by their index t from the task's first sorted query, each sum
+// a column over t ([k * n + t]) so that the pair loops read and write them in sequence; a0 is
+// [t * nf + f].
+//   pass 1  count, s0 = sum V_j W, a0 = sum V_j A_j W; with Moments::full s1 = sum V_j grad W and
+//           ag = sum V_j A_j grad W ([(f D + a) n + t]); with a correction the heaviest pair's
+//           V_j W and its separation d_j = x_j - y, the anchor (correction.hpp)
+//   pass 2  the centroid's offset from the anchor, sum V_j W (d_j - anchor), then / s0
+//   pass 3  over e_j = d_j - anchor - offset: linear, the covariance's upper triangle sum V_j W
+//           e_a e_b and the field moments sum V_j A_j W e ([(f D + a) n + t]); Bonet-Lok, G =
+//           sum V_j (g_j - W_j s1 / s0) e_j^T ([(a D + b) n + t]) and its size. Divided by s0 after.
+// The gather path (point_values.hpp) forms the same sums from its records of the pairs.
+template <int D>
+struct TaskSums {
+  static constexpr int kUpper = D * (D + 1) / 2;
+  // The upper triangle's entries k = (a, b), b >= a, row by row: a at 2 k, b at 2 k + 1.
+  static constexpr std::array<int, 2 * kUpper> kEntries = [] {
+    std::array<int, 2 * kUpper> entries{};
+    for (int a = 0, k = 0; a < D; ++a)
+      for (int b = a; b < D; ++b, ++k) {
+        entries[2 * k] = a;
+        entries[2 * k + 1] = b;
+      }
+    return entries;
+  }();
+  Index n = 0, nf = 1;
+  std::vector<double> count, s0, a0, s1, ag, heaviest, anchor, offset, slope, centred, size, moments;
+  void start(Index queries, Index fields, Moments mo, Correction correction) {
+    n = queries;
+    nf = fields;
+    auto zero = [](std::vector<double>& v, Index k) { v.assign(static_cast<std::size_t>(k), 0.0); };
+    zero(count, n);
+    zero(s0, n);
+    zero(a0, n * nf);
+    if (mo == Moments::full) {
+      zero(s1, n * D);
+      zero(ag, n * nf * D);
+    }
+    if (correction == Correction::none) return;
+    heaviest.assign(static_cast<std::size_t>(n), -1.0);
+    zero(anchor, n * D);
+    zero(offset, n * D);
+    if (correction == Correction::linear) {
+      zero(centred, n * kUpper);
+      zero(moments, n * nf * D);
+    } else {
+      zero(slope, n * D);
+      zero(centred, n * D * D);
+      zero(size, n);
+    }
+  }
+};
+
+// Pass 1 over the pairs of a particle image p with the task's queries [b, e): those inside its
+// support add to the sums (Lean: only the fields', when the outputs are the plain sums; Record:
+// the heaviest pair too). One field runs in a loop the compiler vectorises; more fields skip the
+// pairs out of reach.
+template <Moments Mo, bool Lean, bool Record, int D>
+struct FirstPass {
+  TaskSums<D>& sums;
+  template <class Kernel>
+  SPHCORE_ALWAYS_INLINE void operator()(const Kernel& kernel, const ScatterSource<D>& p, const double* const (&x)[D],
+                                        Index b, Index e) const {
+    constexpr bool full = Mo == Moments::full;
+    const double V = p.weight, A = p.weighted[0];
+    double* const count = sums.count.data();
+    double* const s0 = sums.s0.data();
+    double* const a0 = sums.a0.data();
+    double* const s1 = sums.s1.data();
+    double* const ag = sums.ag.data();
+    double* const heaviest = sums.heaviest.data();
+    double* const anchor = sums.anchor.data();
+    const Index n = sums.n, nf = sums.nf;
+    auto record = [&](Index u, bool inside, double w, const double (&dx)[D]) {
+      if constexpr (Record) {  // the first of equals, as the gather's records take it
+        const double vw = V * w;
+        const bool heavier = inside && vw > heaviest[u];
+        heaviest[u] = heavier ? vw : heaviest[u];
+        for (int a = 0; a < D; ++a) anchor[a * n + u] = heavier ? -dx[a] : anchor[a * n + u];
+      }
+    };
+    if (nf == 1) {
+      SPHCORE_OMP_SIMD
+      for (Index u = b; u < e; ++u) {
+        double dx[D], w, slope = 0, counted;
+        const bool inside = scatter_pair<Mo>(kernel, x, u, p, dx, w, slope, counted);
+        if constexpr (!Lean) {
+          count[u] += counted;
+          s0[u] += V * w;
+        }
+        a0[u] += A * w;
+        if constexpr (full)
+          for (int a = 0; a < D; ++a) {
+            if constexpr (!Lean) s1[a * n + u] += V * (slope * dx[a]);
+            ag[a * n + u] += A * (slope * dx[a]);
+          }
+        record(u, inside, w, dx);
+      }
+      return;
+    }
     for (Index u = b; u < e; ++u) {
       double dx[D], w, slope = 0, counted;
-      scatter_pair<Mo>(kernel, x, u, p, dx, w, slope, counted);
+      if (!scatter_pair<Mo>(kernel, x, u, p, dx, w, slope, counted)) continue;
       if constexpr (!Lean) {
         count[u] += counted;
         s0[u] += V * w;
       }
-      a0[u] += A * w;
+      for (Index f = 0; f < nf; ++f) a0[u * nf + f] += p.weighted[f] * w;
       if constexpr (full)
         for (int a = 0; a < D; ++a) {
-          if constexpr (!Lean) s1[a * m + u] += V * (slope * dx[a]);
-          ag[a * m + u] += A * (slope * dx[a]);
+          if constexpr (!Lean) s1[a * n + u] += V * (slope * dx[a]);
+          for (Index f = 0; f < nf; ++f) ag[(f * D + a) * n + u] += p.weighted[f] * (slope * dx[a]);
         }
+      record(u, true, w, dx);
     }
-    return;
   }
-  for (Index u = b; u < e; ++u) {
-    double dx[D], w, slope = 0, counted;
-    if (!scatter_pair<Mo>(kernel, x, u, p, dx, w, slope, counted)) continue;
-    if constexpr (!Lean) {
-      count[u] += counted;
-      s0[u] += V * w;
+};
+
+// Pass 2: the weighted separations from the anchor (a pair out of reach adds an exact zero).
+template <int D>
+struct CentroidPass {
+  TaskSums<D>& sums;
+  template <class Kernel>
+  SPHCORE_ALWAYS_INLINE void operator()(const Kernel& kernel, const ScatterSource<D>& p, const double* const (&x)[D],
+                                        Index b, Index e) const {
+    const double V = p.weight;
+    const double* const anchor = sums.anchor.data();
+    double* const offset = sums.offset.data();
+    const Index n = sums.n;
+    SPHCORE_OMP_SIMD
+    for (Index u = b; u < e; ++u) {
+      double dx[D], w, slope, counted;
+      scatter_pair<Moments::values>(kernel, x, u, p, dx, w, slope, counted);
+      for (int a = 0; a < D; ++a) offset[a * n + u] += V * w * (-dx[a] - anchor[a * n + u]);
     }
-    for (Index f = 0; f < nf; ++f) a0[u * nf + f] += p.weighted[f] * w;
-    if constexpr (full)
-      for (int a = 0; a < D; ++a) {
-        if constexpr (!Lean) s1[a * m + u] += V * (slope * dx[a]);
-        for (Index f = 0; f < nf; ++f) ag[(f * D + a) * m + u] += p.weighted[f] * (slope * dx[a]);
+  }
+};
+
+// Pass 3: the centred moments of the linear correction (Linear) or of Bonet-Lok's. One field
+// runs in a loop the compiler vectorises (Single), more fields skip the pairs out of reach.
+template <bool Linear, int D>
+struct CentredPass {
+  TaskSums<D>& sums;
+  template <bool Single, class Kernel>
+  SPHCORE_ALWAYS_INLINE void pairs(const Kernel& kernel, const ScatterSource<D>& p, const double* const (&x)[D],
+                                   Index b, Index e) const {
+    constexpr Moments kMo = Linear ? Moments::values : Moments::full;
+    const double* const anchor = sums.anchor.data();
+    const double* const offset = sums.offset.data();
+    const double* const mean_slope = sums.slope.data();
+    double* const centred = sums.centred.data();
+    double* const moments = sums.moments.data();
+    double* const size = sums.size.data();
+    const Index n = sums.n, nf = Single ? 1 : sums.nf;
+    const double V = p.weight;
+    SPHCORE_OMP_SIMD
+    for (Index u = b; u < e; ++u) {
+      double dx[D], w, slope = 0, counted, c[D];
+      const bool inside = scatter_pair<kMo>(kernel, x, u, p, dx, w, slope, counted);
+      if (!Single && !inside) continue;
+      for (int a = 0; a < D; ++a) {  // read whether inside or not, so that the loop has no branch
+        const double centred_a = (-dx[a] - anchor[a * n + u]) - offset[a * n + u];
+        c[a] = inside ? centred_a : 0.0;
       }
+      if constexpr (Linear) {
+        const double vw = V * w;
+        for (int k = 0; k < TaskSums<D>::kUpper; ++k)  // a trip count the compiler unrolls
+          centred[k * n + u] += vw * (c[TaskSums<D>::kEntries[2 * k]] * c[TaskSums<D>::kEntries[2 * k + 1]]);
+        for (Index f = 0; f < nf; ++f)
+          for (int a = 0; a < D; ++a) moments[(f * D + a) * n + u] += (p.weighted[f] * w) * c[a];
+      } else {
+        double g2 = 0, e2 = 0, m2 = 0;
+        for (int a = 0; a < D; ++a) {
+          const double g = slope * dx[a], m = mean_slope[a * n + u];
+          g2 += g * g;
+          e2 += c[a] * c[a];
+          m2 += m * m;
+          for (int d = 0; d < D; ++d) centred[(a * D + d) * n + u] += V * ((g - w * m) * c[d]);
+        }
+        size[u] += V * (std::sqrt(g2) + w * std::sqrt(m2)) * std::sqrt(e2);
+      }
+    }
   }
-}
+  template <class Kernel>
+  SPHCORE_ALWAYS_INLINE void operator()(const Kernel& kernel, const ScatterSource<D>& p, const double* const (&x)[D],
+                                        Index b, Index e) const {
+    if (sums.nf == 1)
+      pairs<true>(kernel, p, x, b, e);
+    else
+      pairs<false>(kernel, p, x, b, e);
+  }
+};
 
 // Visits the cells of axes Axis.. within reach of the particle image p, given the squared distance
 // `used` to the cells of the earlier axes and the linear index `base` of those cells. On the last
-// axis the cells in reach are consecutive, so are their queries: one range per periodic image.
-template <Moments Mo, bool Lean, int Axis, int D, class Kernel>
-void visit_query_cells(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<D>& p, Index nf, double used,
-                       Index base, PointSums& sums) {
+// axis the cells in reach are consecutive, so are their queries: one range per periodic image,
+// given to pass(kernel, image, x, b, e) in the task's indices (from its first query u0; x is
+// the queries' coordinates from there).
+template <int Axis, int D, class Kernel, class Pass>
+SPHCORE_ALWAYS_INLINE void visit_query_cells(const Kernel& kernel, const QueryGrid<D>& g, const ScatterSource<D>& p,
+                                             double used, Index base, Index u0, const double* const (&x)[D],
+                                             const Pass& pass) {
   if constexpr (Axis == D) {  // 1 D: the cell of axis 0
-    add_pairs<Mo, Lean>(kernel, g, p, nf, g.start[base], g.start[base + 1], sums);
+    pass(kernel, p, x, g.start[base] - u0, g.start[base + 1] - u0);
   } else {
     const double remaining = p.reach2 - used;
     if (remaining < 0) return;
     const double reach = std::sqrt(remaining);
-    const double edge = g.edge[Axis], lo = g.lo[Axis], x = p.position[Axis];
+    const double edge = g.edge[Axis], lo = g.lo[Axis], position = p.position[Axis];
     const Index n = g.cells[Axis];
-    Index first = floor_index((x - reach - lo) / edge), last = floor_index((x + reach - lo) / edge);
+    Index first = floor_index((position - reach - lo) / edge), last = floor_index((position + reach - lo) / edge);
     if (!(g.length[Axis] > 0)) {  // an open axis: the grid's cells only
       first = std::max<Index>(first, 0);
       last = std::min<Index>(last, n - 1);
@@ -261,42 +286,136 @@ void visit_query_cells(const Kernel& kernel, const QueryGrid<D>& g, const Scatte
       image.position[Axis] -= double(period) * g.length[Axis];
       if constexpr (Axis == D - 1) {
         const Index w1 = std::min(n - 1, w + (last - c));
-        add_pairs<Mo, Lean>(kernel, g, image, nf, g.start[base + w], g.start[base + w1 + 1], sums);
+        pass(kernel, image, x, g.start[base + w] - u0, g.start[base + w1 + 1] - u0);
         c += w1 - w + 1;
       } else {
         const double cell_lo = lo + double(c) * edge;
-        const double d = std::max({0.0, cell_lo - x, x - (cell_lo + edge)});
+        const double d = std::max({0.0, cell_lo - position, position - (cell_lo + edge)});
         if (used + d * d <= p.reach2)
-          visit_query_cells<Mo, Lean, Axis + 1>(kernel, g, image, nf, used + d * d, base + w * g.stride[Axis], sums);
+          visit_query_cells<Axis + 1>(kernel, g, image, used + d * d, base + w * g.stride[Axis], u0, x, pass);
         ++c;
       }
     }
   }
 }
 
-// Values (with the count and the kernel sum), and with Moments::full the gradients, at the Job's
-// points with each particle's own h: the Job's per-particle arrays (weight, weighted, inverse_h,
-// norm, reach2, in the search's order) are scattered into the queries' grid, then each query's
-// outputs are written by finish(). Not for the corrections, which need a second pass over each
-// query's pairs.
+// The particle images listed under the tasks (runs of cells along axis 0), as each pass walks them.
+struct ScatterEntries {
+  ImageList images;
+  std::vector<Index> task_start, entries;
+  Index run = 1, tasks = 0;
+};
+
+// One pass of a task (its cells c0..c1 of axis 0, its queries from u0): every particle image
+// listed under it, in slot order, through the cells it reaches, in the call's instruction set.
+template <int D, class Kernel, class Pass>
+void walk_task(const Kernel& kernel, const Job<D>& job, const QueryGrid<D>& g, const ScatterEntries& list, Index task,
+               Index u0, const Pass& pass) {
+  const LevelledGrid<D>& search = job.search;
+  const ImageList& images = list.images;
+  const Index* const entries = list.entries.data();
+  const Index nf = job.nf, c0 = task * list.run, c1 = std::min(g.cells[0], c0 + list.run) - 1;
+  const double edge0 = g.edge[0], lo0 = g.lo[0];
+  const double* x[D];
+  for (int a = 0; a < D; ++a) x[a] = g.x[a].data() + u0;
+  constexpr Index kPrefetch = 8;  // entries ahead whose particle is fetched
+  // The pair loops vectorise at the set's width; they do not depend on it, so neither do the sums.
+  lanes::with_lanes(job.simd, [&](auto) {
+    const Index k_end = list.task_start[task + 1];
+    for (Index k = list.task_start[task]; k < k_end && !job.interrupt->stopped(); ++k) {
+      // A task's particles lie anywhere in the arrays: fetch those a few entries on while this
+      // one is summed.
+      if (k + kPrefetch < k_end) {
+        const Index ahead = images.particle[entries[k + kPrefetch]];
+        for (int a = 0; a < D; ++a) __builtin_prefetch(search.coordinate(a) + ahead);
+        __builtin_prefetch(job.reach2 + ahead);
+        __builtin_prefetch(job.inverse_h + ahead);
+        __builtin_prefetch(job.norm + ahead);
+        __builtin_prefetch(job.weight + ahead);
+        __builtin_prefetch(job.weighted + ahead * nf);
+      }
+      const Index entry = entries[k];
+      const Index s = images.particle[entry];
+      ScatterSource<D> p{Vector<double, D>(), job.reach2[s], job.inverse_h[s],
+                         job.norm[s],         job.weight[s], job.weighted + s * nf};
+      for (int a = 0; a < D; ++a) p.position[a] = search.coordinate(a)[s];
+      p.position[0] += images.shift[entry];
+      for (Index c = std::max(c0, images.first[entry]); c <= std::min(c1, images.last[entry]); ++c) {
+        const double cell_lo = lo0 + double(c) * edge0;
+        const double d = std::max({0.0, cell_lo - p.position[0], p.position[0] - (cell_lo + edge0)});
+        if (d * d > p.reach2) continue;
+        visit_query_cells<1>(kernel, g, p, d * d, c * g.stride[0], u0, x, pass);
+      }
+      job.interrupt->poll();  // a task can hold many particles: each one is a unit of work
+    }
+  });
+}
+
+// The outputs of the task's queries [u0, u0 + sums.n) from its sums.
+template <Moments Mo, int D>
+void finish_task(const Job<D>& job, const QueryGrid<D>& g, Index u0, const TaskSums<D>& sums, Accumulator<D>& acc) {
+  const Index n = sums.n, nf = sums.nf;
+  const Correction correction = job.request.correction;
+  for (Index t = 0; t < n; ++t) {
+    acc.reset(nf, Mo);
+    acc.count = static_cast<std::int64_t>(sums.count[t]);
+    acc.s0 = sums.s0[t];
+    for (Index f = 0; f < nf; ++f) acc.a0[f] = sums.a0[t * nf + f];
+    if constexpr (Mo == Moments::full) {
+      for (int a = 0; a < D; ++a) acc.s1[a] = sums.s1[a * n + t];
+      for (Index f = 0; f < nf * D; ++f) acc.ag[f] = sums.ag[f * n + t];
+    }
+    // The centred moments of the correction, divided by s0 as centred_moments() gives them.
+    auto centred = [&](bool linear) {
+      CentredMoments<D> c;
+      const double s0 = acc.s0;
+      for (int a = 0; a < D; ++a) c.centroid[a] = sums.anchor[a * n + t] + sums.offset[a * n + t];
+      if (linear) {
+        for (int a = 0, k = 0; a < D; ++a)
+          for (int b = a; b < D; ++b, ++k) c.covariance(a, b) = c.covariance(b, a) = sums.centred[k * n + t] / s0;
+        for (Index f = 0; f < nf * D; ++f) acc.a1[f] = sums.moments[f * n + t] / s0;
+      } else {
+        for (int a = 0; a < D; ++a)
+          for (int b = 0; b < D; ++b) c.bonet_lok(a, b) = sums.centred[(a * D + b) * n + t] / s0;
+        c.bonet_lok_size = sums.size[t] / s0;
+      }
+      return c;
+    };
+    if (correction == Correction::none)
+      finish<Mo>(job, g.order[u0 + t], acc);
+    else
+      finish<Mo>(job, g.order[u0 + t], acc, centred);
+  }
+}
+
+// Values (with the count and the kernel sum), gradients with Moments::full, and the corrected
+// values and gradients at the Job's points with each particle's own h: the Job's per-particle
+// arrays (weight, weighted, inverse_h, norm, reach2, in the search's order) are scattered into the
+// queries' grid. Each task (a cell of axis 0, its queries contiguous) runs its passes over its own
+// sums, held by its thread (one pass, or three for a correction, whose second and third need each
+// query's first-pass sums), and writes its queries' outputs (finish()).
 template <Moments Mo, int D, class Kernel>
 void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
   const LevelledGrid<D>& search = job.search;
-  const Index n = Index(search.size()), m = job.at.rows(), nf = job.nf;
+  const Index n = Index(search.size()), nf = job.nf;
+  const Correction correction = Mo == Moments::full ? job.request.correction : Correction::none;
   QueryGrid<D> g;
   // Cells of about the queries' mean spacing, or twice it when the queries are spread out (at most
   // a few per occupied cell, as on a grid): fewer cells to walk, a few more queries to test.
   shape_query_grid(job.at, search.box(), 1.0, g);
   const Index occupied = occupied_cells(job.at, g, threads);
-  if (double(m) < 4.0 * double(std::max<Index>(occupied, 1))) shape_query_grid(job.at, search.box(), 2.0, g);
+  if (double(job.at.rows()) < 4.0 * double(std::max<Index>(occupied, 1)))
+    shape_query_grid(job.at, search.box(), 2.0, g);
   sort_queries(job.at, g, threads);
   place_queries(job.at, g, threads);
 
   // Entries: each particle image along axis 0 with the cells of axis 0 it reaches, listed under
   // each task (a run of cells along axis 0) it reaches, in slot order: counted, written and
   // listed on the threads.
-  const Index run = D == 1 ? 64 : 1;
-  const Index n0 = g.cells[0], tasks = (n0 + run - 1) / run;
+  ScatterEntries list;
+  list.run = D == 1 ? 64 : 1;
+  const Index n0 = g.cells[0];
+  list.tasks = (n0 + list.run - 1) / list.run;
   const double edge0 = g.edge[0], lo0 = g.lo[0], period0 = g.length[0];
   // Calls emit(shift, first cell, last cell) for each image of particle s (one per period of its
   // unwrapped range of cells).
@@ -314,88 +433,57 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
       c += w1 - w0 + 1;
     }
   };
-  const ImageList images = list_images(n, threads, images_of);
-  std::vector<Index> task_start, entries;
-  list_by_bucket(images.first.data(), images.last.data(), images.size(), tasks, threads, task_start, entries, run);
+  list.images = list_images(n, threads, images_of);
+  list_by_bucket(list.images.first.data(), list.images.last.data(), list.images.size(), list.tasks, threads,
+                 list.task_start, list.entries, list.run);
 
-  PointSums sums;
-  sums.count.assign(static_cast<std::size_t>(m), 0.0);
-  sums.s0.assign(static_cast<std::size_t>(m), 0.0);
-  sums.a0.assign(static_cast<std::size_t>(m * nf), 0.0);
-  sums.m = m;
-  if (Mo == Moments::full) {
-    sums.s1.assign(static_cast<std::size_t>(m * D), 0.0);
-    sums.ag.assign(static_cast<std::size_t>(m * nf * D), 0.0);
-  }
-  constexpr Index kPrefetch = 8;  // entries ahead whose particle is fetched
   // The plain sums need neither the count nor the kernel's sums (nor its slopes').
-  const bool lean = !job.request.normalize && job.request.correction == Correction::none &&
-                    job.out.neighbours == nullptr && job.out.kernel_sum == nullptr;
+  const bool lean = !job.request.normalize && correction == Correction::none && job.out.neighbours == nullptr &&
+                    job.out.kernel_sum == nullptr;
   std::exception_ptr error;
-  SPHCORE_OMP_PARALLEL_FOR(schedule(dynamic, 1) num_threads(threads))
-  for (Index task = 0; task < tasks; ++task) {
-    if (job.interrupt->stopped()) continue;
-    try {
-      const Index c0 = task * run, c1 = std::min(n0, c0 + run) - 1;
-      // The task's loops compiled for the call's instruction set (the pair loops vectorise at its
-      // width; they do not depend on it, so neither do the sums).
-      auto walk = [&](auto lean) {
-        constexpr bool kLean = decltype(lean)::value;
-        const Index k_end = task_start[task + 1];
-        for (Index k = task_start[task]; k < k_end && !job.interrupt->stopped(); ++k) {
-          // A task's particles lie anywhere in the arrays: fetch those a few entries on while
-          // this one is summed.
-          if (k + kPrefetch < k_end) {
-            const Index ahead = images.particle[entries[k + kPrefetch]];
-            for (int a = 0; a < D; ++a) __builtin_prefetch(search.coordinate(a) + ahead);
-            __builtin_prefetch(job.reach2 + ahead);
-            __builtin_prefetch(job.inverse_h + ahead);
-            __builtin_prefetch(job.norm + ahead);
-            __builtin_prefetch(job.weight + ahead);
-            __builtin_prefetch(job.weighted + ahead * nf);
+  SPHCORE_OMP(parallel num_threads(threads))
+  {
+    TaskSums<D> sums;
+    std::vector<double> buffer(static_cast<std::size_t>(Accumulator<D>::buffer_size(nf)));
+    Accumulator<D> acc(buffer.data(), nf);
+    SPHCORE_OMP_FOR(schedule(dynamic, 1))
+    for (Index task = 0; task < list.tasks; ++task) {
+      if (job.interrupt->stopped()) continue;
+      try {
+        const Index c0 = task * list.run, c1 = std::min(n0, c0 + list.run);
+        const Index u0 = g.start[c0 * g.stride[0]], u1 = g.start[c1 * g.stride[0]];
+        if (u0 == u1) continue;
+        sums.start(u1 - u0, nf, Mo, correction);
+        if (correction == Correction::none) {
+          if (lean)
+            walk_task(kernel, job, g, list, task, u0, FirstPass<Mo, true, false, D>{sums});
+          else
+            walk_task(kernel, job, g, list, task, u0, FirstPass<Mo, false, false, D>{sums});
+        } else {
+          walk_task(kernel, job, g, list, task, u0, FirstPass<Mo, false, true, D>{sums});
+          walk_task(kernel, job, g, list, task, u0, CentroidPass<D>{sums});
+          for (Index t = 0; t < sums.n; ++t) {
+            const double s0 = sums.s0[t];
+            for (int a = 0; a < D; ++a) {
+              sums.offset[a * sums.n + t] = s0 > 0 ? sums.offset[a * sums.n + t] / s0 : 0.0;
+              if (correction == Correction::bonet_lok)
+                sums.slope[a * sums.n + t] = s0 > 0 ? sums.s1[a * sums.n + t] / s0 : 0.0;
+            }
           }
-          const Index entry = entries[k];
-          const Index s = images.particle[entry];
-          ScatterSource<D> p{Vector<double, D>(), job.reach2[s], job.inverse_h[s],
-                             job.norm[s],         job.weight[s], job.weighted + s * nf};
-          for (int a = 0; a < D; ++a) p.position[a] = search.coordinate(a)[s];
-          p.position[0] += images.shift[entry];
-          for (Index c = std::max(c0, images.first[entry]); c <= std::min(c1, images.last[entry]); ++c) {
-            const double cell_lo = lo0 + double(c) * edge0;
-            const double d = std::max({0.0, cell_lo - p.position[0], p.position[0] - (cell_lo + edge0)});
-            if (d * d > p.reach2) continue;
-            visit_query_cells<Mo, kLean, 1>(kernel, g, p, nf, d * d, c * g.stride[0], sums);
-          }
-          job.interrupt->poll();  // a task can hold many particles: each one is a unit of work
+          if (correction == Correction::linear)
+            walk_task(kernel, job, g, list, task, u0, CentredPass<true, D>{sums});
+          else
+            walk_task(kernel, job, g, list, task, u0, CentredPass<false, D>{sums});
         }
-      };
-      lanes::with_lanes(job.simd, [&](auto) {
-        if (lean)
-          walk(std::true_type{});
-        else
-          walk(std::false_type{});
-      });
-    } catch (...) {
-      SPHCORE_OMP(critical(sphcore_scatter_points_error))
-      if (!error) error = std::current_exception();
+        if (job.interrupt->stopped()) continue;
+        finish_task<Mo>(job, g, u0, sums, acc);
+      } catch (...) {
+        SPHCORE_OMP(critical(sphcore_scatter_points_error))
+        if (!error) error = std::current_exception();
+      }
     }
   }
   if (error) std::rethrow_exception(error);
-  if (job.interrupt->stopped()) return;
-
-  std::vector<double> buffer(static_cast<std::size_t>(Accumulator<D>::buffer_size(nf)));
-  Accumulator<D> acc(buffer.data(), nf);
-  for (Index u = 0; u < m; ++u) {
-    acc.reset(nf, Mo);
-    acc.count = static_cast<std::int64_t>(sums.count[u]);
-    acc.s0 = sums.s0[u];
-    for (Index f = 0; f < nf; ++f) acc.a0[f] = sums.a0[u * nf + f];
-    if constexpr (Mo == Moments::full) {
-      for (int a = 0; a < D; ++a) acc.s1[a] = sums.s1[a * m + u];
-      for (Index f = 0; f < nf * D; ++f) acc.ag[f] = sums.ag[f * m + u];
-    }
-    finish<Mo>(job, g.order[u], acc);
-  }
 }
 
 }  // namespace detail
