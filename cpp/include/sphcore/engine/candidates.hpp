@@ -40,7 +40,7 @@ struct Where {
 };
 
 // The Where of y, the search radius on level l being R (cq h_q + cp h_max(l)): (1, 0) for the
-// query's h, (0, 1) for the particles' own, (1/2, 1/2) for the symmetric mean.
+// query's h, (1/2, 1/2) for the symmetric mean.
 template <int D>
 void locate(const LevelledGrid<D>& search, const Vector<double, D>& y, double R, double hq, double cq, double cp,
             Where<D>& where) {
@@ -103,7 +103,7 @@ struct LevelRows {
 template <int D>
 struct LevelCopy {
   std::array<std::vector<double>, D> x;
-  std::vector<double> weight, weighted, inverse_h, norm, reach2, h;
+  std::vector<double> weight, weighted, h;  // h: the particles' (for the symmetric mean)
   std::vector<Index> slot;
   Index size = 0, capacity = 0;
   bool valid = false;
@@ -117,12 +117,7 @@ struct LevelCopy {
     weight.resize(n);
     weighted.resize(n * static_cast<std::size_t>(nf));
     slot.resize(n);
-    if (per_particle) {
-      inverse_h.resize(n);
-      norm.resize(n);
-      reach2.resize(n);
-      h.resize(n);
-    }
+    if (per_particle) h.resize(n);
   }
 };
 
@@ -287,12 +282,7 @@ void copy_rows(const Job<D>& job, const LevelRows<D>& lr, bool per_particle, Lev
       for (Index f = 0; f < job.nf; ++f)
         for (Index s = begin; s < end; ++s) c.weighted[f * capacity + t + (s - begin)] = job.weighted[s * job.nf + f];
     }
-    if (per_particle) {
-      std::copy(job.inverse_h + begin, job.inverse_h + end, c.inverse_h.data() + t);
-      std::copy(job.norm + begin, job.norm + end, c.norm.data() + t);
-      std::copy(job.reach2 + begin, job.reach2 + end, c.reach2.data() + t);
-      std::copy(job.h + begin, job.h + end, c.h.data() + t);
-    }
+    if (per_particle) std::copy(job.h + begin, job.h + end, c.h.data() + t);
     t += len;
   }
   c.size = t;

@@ -111,8 +111,8 @@ void run(const Kernel& kernel, const Job<D>& job, const Index* query_order, Inde
   if (error) std::rethrow_exception(error);
 }
 
-// Two pair loops per kernel and dimension: smoothing length per query or per particle
-// (symmetric is the per-particle loop with a run-time flag), values only or every moment.
+// Two pair loops per kernel and dimension: the query's smoothing length or the pair's mean
+// (symmetric; each particle's own is scattered, scatter_points.hpp), values only or every moment.
 template <int D, class Kernel>
 void dispatch(const Kernel& kernel, Moments moments, SmoothingMode mode, const Job<D>& job, const Index* query_order,
               Index first, Index last, int threads) {
@@ -121,8 +121,8 @@ void dispatch(const Kernel& kernel, Moments moments, SmoothingMode mode, const J
     if (full) return run<Moments::full, SmoothingMode::query>(kernel, job, query_order, first, last, threads);
     return run<Moments::values, SmoothingMode::query>(kernel, job, query_order, first, last, threads);
   }
-  if (full) return run<Moments::full, SmoothingMode::particle>(kernel, job, query_order, first, last, threads);
-  return run<Moments::values, SmoothingMode::particle>(kernel, job, query_order, first, last, threads);
+  if (full) return run<Moments::full, SmoothingMode::symmetric>(kernel, job, query_order, first, last, threads);
+  return run<Moments::values, SmoothingMode::symmetric>(kernel, job, query_order, first, last, threads);
 }
 
 // Evaluates `request` at the points `at` (already inside the box on periodic axes) with the
@@ -176,8 +176,8 @@ bool evaluate_sorted(const LevelledGrid<D>& search, ParticleH particle_h, const 
   const bool lines = stencil.usable;
 
   // Values, gradients and corrections with each particle's own h are scattered into a grid of
-  // the queries (scatter_points.hpp), which sorts them itself.
-  const bool scatter = mode == SmoothingMode::particle && !particle_h.is_constant() && n > 0;
+  // the queries (scatter_points.hpp), which sorts them itself; the pair loops gather the rest.
+  const bool scatter = mode == SmoothingMode::particle;
 
   // Queries in spatial order, by a counting sort on their cell. For the line path, also their
   // coordinates and cells (-1 outside the grid) in that order, read there in sequence.

@@ -43,9 +43,9 @@ SPHCORE_ALWAYS_INLINE void drain_block(const Kernel& kernel, const Job<D>& job, 
   b.shift(job.nf);
 }
 
-// The moments of the pairs of y with one level's copied candidates. With the query's h or each
-// particle's, the candidates are tested eight at a time and those inside the support compressed
-// into the block, in order; the symmetric mean h tests them one by one.
+// The moments of the pairs of y with one level's copied candidates. With the query's h the
+// candidates are tested eight at a time and those inside the support compressed into the block,
+// in order; the symmetric mean h tests them one by one.
 template <class L, SmoothingMode Mode, int D, class Kernel>
 SPHCORE_ALWAYS_INLINE void full_moments(const Kernel& kernel, const Job<D>& job, const Vector<double, D>& y, double hq,
                                         const LevelCopy<D>& c, MomentSums<L, D>& sums, Accumulator<D>& acc,
@@ -54,13 +54,6 @@ SPHCORE_ALWAYS_INLINE void full_moments(const Kernel& kernel, const Job<D>& job,
   constexpr double R = double(Kernel::radius());
   const Index nf = job.nf;
   const double sigma = kernel.sigma(D);
-  const bool symmetric = job.mode == SmoothingMode::symmetric;
-  double query_inverse_h = 0, query_norm = 0, cut2 = 0;
-  if constexpr (Mode == SmoothingMode::query) {
-    query_inverse_h = 1.0 / hq;
-    query_norm = sigma * inverse_power<D>(hq);
-    cut2 = (R * hq) * (R * hq) * (1 + 1e-12);
-  }
   const Index n = c.size, capacity = c.capacity;
   const double* X[D];
   for (int a = 0; a < D; ++a) X[a] = c.x[a].data();
@@ -68,10 +61,11 @@ SPHCORE_ALWAYS_INLINE void full_moments(const Kernel& kernel, const Job<D>& job,
   const double* weighted = c.weighted.data();
   PairBlock<D>& b = cand.block;
 
-  if (Mode == SmoothingMode::query || !symmetric) {
+  if constexpr (Mode == SmoothingMode::query) {
+    const double cut2 = (R * hq) * (R * hq) * (1 + 1e-12);
     V yv[D];
     for (int a = 0; a < D; ++a) yv[a] = L::set1(y[a]);
-    const V bound = L::set1(cut2), query_ih = L::set1(query_inverse_h), query_nv = L::set1(query_norm);
+    const V bound = L::set1(cut2), query_ih = L::set1(1.0 / hq), query_nv = L::set1(sigma * inverse_power<D>(hq));
     for (Index t = 0; t < n; t += lanes::kWidth) {
       const Index left = n - t;
       // |y - x|^2 summed axis by axis, as in the scalar loop below.
@@ -83,22 +77,13 @@ SPHCORE_ALWAYS_INLINE void full_moments(const Kernel& kernel, const Job<D>& job,
         r2 = L::add(r2, L::mul(d[a], d[a]));
       }
       const lanes::Mask live = lanes::live(left);
-      lanes::Mask in;
-      if constexpr (Mode == SmoothingMode::query)
-        in = L::le(r2, bound, live);
-      else
-        in = L::le(r2, L::load_n(c.reach2.data() + t, left), live);
+      const lanes::Mask in = L::le(r2, bound, live);
       if (!in) continue;
       const int k = b.n;
       for (int a = 0; a < D; ++a) L::compress_store(b.dx[a] + k, in, d[a]);
       L::compress_store(b.r2 + k, in, r2);
-      if constexpr (Mode == SmoothingMode::query) {
-        L::storeu(b.inverse_h + k, query_ih);
-        L::storeu(b.norm + k, query_nv);
-      } else {
-        L::compress_store(b.inverse_h + k, in, L::load_n(c.inverse_h.data() + t, left));
-        L::compress_store(b.norm + k, in, L::load_n(c.norm.data() + t, left));
-      }
+      L::storeu(b.inverse_h + k, query_ih);
+      L::storeu(b.norm + k, query_nv);
       L::compress_store(b.weight + k, in, L::load_n(weight + t, left));
       for (Index f = 0; f < nf; ++f)
         L::compress_store(b.field(f) + k, in, L::load_n(weighted + f * capacity + t, left));
@@ -138,7 +123,6 @@ void query(const Kernel& kernel, const Job<D>& job, Index i, Accumulator<D>& acc
   const Vector<double, D> y = job.at.row(i).transpose();
   const double hq = job.h_query.size() == 1 ? job.h_query(0) : (job.h_query.size() ? job.h_query(i) : 0.0);
   const double sigma = kernel.sigma(D);
-  const bool symmetric = job.mode == SmoothingMode::symmetric;
   // The search radius on level l is R (cq h_q + cp h_max(l)).
   double search_radius = 0, query_inverse_h = 0, query_norm = 0, cut2 = 0, cq = 1, cp = 0;
   if constexpr (Mode == SmoothingMode::query) {
@@ -146,9 +130,6 @@ void query(const Kernel& kernel, const Job<D>& job, Index i, Accumulator<D>& acc
     query_inverse_h = 1.0 / hq;
     query_norm = sigma * inverse_power<D>(hq);
     cut2 = search_radius * search_radius * (1 + 1e-12);
-  } else if (!symmetric) {
-    cq = 0;
-    cp = 1;
   } else {
     cq = 0.5;
     cp = 0.5;

@@ -3,9 +3,9 @@
 // once per cell, and up to kGroup consecutive queries of one cell share one compaction pass over
 // them (pair_pass.hpp); the kernel and the sums then run on each query's packed pairs only. With
 // the pair's mean h (symmetric), the pairs are compacted level by level on the levels' copied
-// candidates, each against its own support (own_values_at_point, which also serves each
-// particle's own h; evaluate.hpp sends that case to scatter_points.hpp, whose work follows the
-// pairs). One h for all queries on a single-level search takes the line path (line_pass.hpp).
+// candidates, each against its own support (own_values_at_point; each particle's own h is
+// scattered, scatter_points.hpp, whose work follows the pairs). One h for all queries on a
+// single-level search takes the line path (line_pass.hpp).
 #pragma once
 
 #include <algorithm>
@@ -168,8 +168,8 @@ void values_block(const Kernel& kernel, const Job<D>& job, const Index* query_or
   }
 }
 
-// Values with each particle's own smoothing length (scatter) or the pair's mean with the query's
-// (symmetric). Per level of the query's Where, on the level's copied candidates, in lanes:
+// Values with the pair's mean smoothing length, the query's and the particle's (symmetric). Per
+// level of the query's Where, on the level's copied candidates, in lanes:
 // squared distances, the test against each pair's own support and the compaction of the pairs
 // inside it, then packed with V_j, V_j A_j, 1/h and sigma / h^D; then the kernel and the sums on
 // the packed pairs of all levels.
@@ -179,7 +179,6 @@ void own_values_at_point(const Kernel& kernel, const Job<D>& job, const Vector<d
   const LevelledGrid<D>& search = job.search;
   constexpr double R = double(Kernel::radius());
   const double sigma = kernel.sigma(D);
-  const bool symmetric = job.mode == SmoothingMode::symmetric;
   Where<D>& where = cand.next();
   locate(job.search, y, R, hq, cq, cp, where);
   refresh_copies(job, where, true, cand);
@@ -215,13 +214,8 @@ void own_values_at_point(const Kernel& kernel, const Job<D>& job, const Vector<d
         for (int a = 0; a < D; ++a) xv[a] = L::load_n(c.x[a].data() + t, left);
         V r2;
         distance2<L>(yv, xv, r2);
-        V bound;
-        if (symmetric) {
-          const V rh = L::mul(Rv, L::mul(half, L::add(hqv, L::load_n(c.h.data() + t, left))));
-          bound = L::mul(L::mul(rh, rh), margin);
-        } else {
-          bound = L::load_n(c.reach2.data() + t, left);
-        }
+        const V rh = L::mul(Rv, L::mul(half, L::add(hqv, L::load_n(c.h.data() + t, left))));
+        const V bound = L::mul(L::mul(rh, rh), margin);
         const lanes::Mask in = L::le(r2, bound, live);
         L::compress_store(r2s + k + m, in, r2);
         m += L::compress_index(picked + m, in, t);
@@ -230,14 +224,9 @@ void own_values_at_point(const Kernel& kernel, const Job<D>& job, const Vector<d
         const Index t = picked[u];
         pw[k + u] = c.weight[t];
         pa[k + u] = c.weighted[t];
-        if (symmetric) {
-          const double hij = 0.5 * (hq + c.h[t]);
-          ih[k + u] = 1.0 / hij;
-          pn[k + u] = sigma * inverse_power<D>(hij);
-        } else {
-          ih[k + u] = c.inverse_h[t];
-          pn[k + u] = c.norm[t];
-        }
+        const double hij = 0.5 * (hq + c.h[t]);
+        ih[k + u] = 1.0 / hij;
+        pn[k + u] = sigma * inverse_power<D>(hij);
       }
       for (Index u = 0; u < m; ++u) picked[u] = c.slot[picked[u]];
       k += m;

@@ -399,6 +399,7 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
   const LevelledGrid<D>& search = job.search;
   const Index n = Index(search.size()), nf = job.nf;
   const Correction correction = Mo == Moments::full ? job.request.correction : Correction::none;
+  if (job.at.rows() == 0) return;
   QueryGrid<D> g;
   // Cells of about the queries' mean spacing, or twice it when the queries are spread out (at most
   // a few per occupied cell, as on a grid): fewer cells to walk, a few more queries to test.
