@@ -74,7 +74,8 @@ SPHCORE_ALWAYS_INLINE bool scatter_pair(const Kernel& kernel, const double* cons
 //   pass 3  over e_j = d_j - anchor - offset: linear, the covariance's upper triangle sum V_j W
 //           e_a e_b and the field moments sum V_j A_j W e ([(f D + a) n + t]); Bonet-Lok, G =
 //           sum V_j (g_j - W_j s1 / s0) e_j^T ([(a D + b) n + t]) and its size. Divided by s0 after.
-// The gather path (point_values.hpp) forms the same sums from its records of the pairs.
+// The gather forms the same sums from its records of each query's pairs (moments.hpp,
+// correction.hpp) for the other smoothing modes.
 template <int D>
 struct TaskSums {
   static constexpr int kUpper = D * (D + 1) / 2;
