@@ -90,7 +90,7 @@ struct TaskSums {
     return entries;
   }();
   Index n = 0, nf = 1;
-  std::vector<double> count, s0, a0, s1, ag, heaviest, anchor, offset, slope, centred, size, moments;
+  std::vector<double> count, s0, a0, s1, ag, heaviest, anchor, offset, slope, slope_size, centred, size, moments;
   void start(Index queries, Index fields, Moments mo, Correction correction) {
     n = queries;
     nf = fields;
@@ -111,6 +111,7 @@ struct TaskSums {
       zero(moments, n * nf * D);
     } else {
       zero(slope, n * D);
+      zero(slope_size, n);
       zero(centred, n * D * D);
       zero(size, n);
     }
@@ -214,6 +215,7 @@ struct CentredPass {
     const double* const anchor = sums.anchor.data();
     const double* const offset = sums.offset.data();
     const double* const mean_slope = sums.slope.data();
+    const double* const slope_size = sums.slope_size.data();
     double* const centred = sums.centred.data();
     double* const moments = sums.moments.data();
     double* const size = sums.size.data();
@@ -235,15 +237,14 @@ struct CentredPass {
         for (Index f = 0; f < nf; ++f)
           for (int a = 0; a < D; ++a) moments[(f * D + a) * n + u] += (p.weighted[f] * w) * c[a];
       } else {
-        double g2 = 0, e2 = 0, m2 = 0;
+        double g2 = 0, e2 = 0;
         for (int a = 0; a < D; ++a) {
           const double g = slope * dx[a], m = mean_slope[a * n + u];
           g2 += g * g;
           e2 += c[a] * c[a];
-          m2 += m * m;
           for (int d = 0; d < D; ++d) centred[(a * D + d) * n + u] += V * ((g - w * m) * c[d]);
         }
-        size[u] += V * (std::sqrt(g2) + w * std::sqrt(m2)) * std::sqrt(e2);
+        size[u] += V * (std::sqrt(g2) + w * slope_size[u]) * std::sqrt(e2);
       }
     }
   }
@@ -470,6 +471,11 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
               sums.offset[a * sums.n + t] = s0 > 0 ? sums.offset[a * sums.n + t] / s0 : 0.0;
               if (correction == Correction::bonet_lok)
                 sums.slope[a * sums.n + t] = s0 > 0 ? sums.s1[a * sums.n + t] / s0 : 0.0;
+            }
+            if (correction == Correction::bonet_lok) {  // |s1 / s0|, once per query and not per pair
+              double m2 = 0;
+              for (int a = 0; a < D; ++a) m2 += sums.slope[a * sums.n + t] * sums.slope[a * sums.n + t];
+              sums.slope_size[t] = std::sqrt(m2);
             }
           }
           if (correction == Correction::linear)
