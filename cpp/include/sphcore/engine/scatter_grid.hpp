@@ -61,6 +61,9 @@ struct ImageWalk {
   bool per_point_;
 };
 
+template <class Real>
+struct DiscColumns;
+
 // A particle image as the scatter sees it: where it is and its reach in float64, its kernel's
 // scale and weights in the sums' type Real.
 template <int D, class Real>
@@ -72,7 +75,8 @@ struct ScatterParticle {
   // axes), or kWalk when several may.
   PerAxis<Index, D> image;
   Real inverse_h, norm, weight;
-  const Real* weighted;  // F values
+  const Real* weighted;        // F values
+  DiscColumns<Real>* columns;  // its points on the last axis, once its first disc sets them up
 };
 
 // The grid as the particles of a task see it. Point i of the row with linear index b (over the
@@ -91,6 +95,51 @@ struct ScatterGrid {
   Real* sums;  // the kernel sums (normalize), or null; one per point, at the same offsets / nf
   Index first_row = 0, row_stride = 0, origin = 0;
   bool padded = false;
+  bool two_rows = false;  // a lane group of sixteen may hold two rows (see scatter_disc)
+};
+
+// A particle's points on the last axis, for scatter_disc: those within its whole reach of its
+// one image there, from j0, as the lanes of a step see them (lane l at column l, or at l mod kW
+// when a step holds two rows): their squared distance in float64 (infinite past the last) and
+// their distance in Real. Set up at the first disc and kept for the particle's others.
+template <class Real>
+struct DiscColumns {
+  enum State { unset, none, wide, ready };
+  State state = unset;
+  Index j0 = 0;
+  int width = 0;
+  bool two_rows = false;
+  alignas(64) double dz2[2 * lanes::kWidth];
+  alignas(64) Real dr[2 * lanes::kWidth];
+
+  template <int D>
+  SPHCORE_ALWAYS_INLINE void set_up(const ScatterGrid<D, Real>& g, const ScatterParticle<D, Real>& p) {
+    constexpr int kW = lanes::kWidth, L = D - 1;
+    const double reach = std::sqrt(p.reach2);
+    const double cz = p.position[L] + (p.image[L] != 0 ? double(p.image[L]) * g.box.length[L] : 0.0);
+    const double from = (cz - reach - g.lo[L]) * g.inverse_spacing[L] - 0.5;
+    const double to = (cz + reach - g.lo[L]) * g.inverse_spacing[L] - 0.5;
+    const Index top = g.shape[L] - 1;
+    state = none;
+    if (!(from <= double(top) && to >= 0.0)) return;  // no point on the last axis
+    j0 = from <= 0.0 ? 0 : ceil_index(from);
+    const Index j1 = to >= double(top) ? top : floor_index(to);
+    if (j0 > j1) return;
+    state = wide;
+    if (j1 - j0 >= 2 * kW) return;
+    state = ready;
+    width = int(j1 - j0 + 1);
+    two_rows = g.two_rows && width <= kW;
+    const double d0 = g.points[L][j0] - cz, step = g.spacing[L];
+    const int column_mask = two_rows ? kW - 1 : 2 * kW - 1;
+    SPHCORE_OMP_SIMD
+    for (int l = 0; l < 2 * kW; ++l) {
+      const int col = l & column_mask;
+      const double dz = d0 + double(col) * step;
+      dz2[l] = col < width ? dz * dz : std::numeric_limits<double>::infinity();
+      dr[l] = Real(d0) + Real(col) * Real(step);
+    }
+  }
 };
 
 template <int Axis, int D, class Real, class Kernel>
@@ -158,60 +207,68 @@ SPHCORE_ALWAYS_INLINE void scatter_row(const ScatterGrid<D, Real>& g, const Kern
 // The particle's disc on the last two axes, for a particle whose support spans at most two lane
 // groups along the last axis, with one image along it, written into a padded copy: the rows
 // i0 .. i1 of axis D - 2 (distances from c, squared distance `used` on the axes before), each
-// run over the same lane groups from the disc's first point on the last axis, a lane inside
+// run over the same lane groups from the support's first point on the last axis, a lane inside
 // the support where its squared distance is within reach2 in float64, as scatter_row decides
 // it. No square root or rounding per row and the same trip counts in every row, so the short
-// rows of a small support do not each pay for their own range. Returns false (nothing done)
-// when the support is wider than two groups.
+// rows of a small support do not each pay for their own range; the columns (p.columns) are
+// those of the whole support, set up once for all the particle's discs. Returns false (nothing
+// done) when the support is wider than two groups.
 template <int D, class Real, class Kernel>
 SPHCORE_ALWAYS_INLINE bool scatter_disc(const ScatterGrid<D, Real>& g, const Kernel& kernel,
                                         const ScatterParticle<D, Real>& p, Index i0, Index i1, double used, Index base,
-                                        double extent, double c) {
+                                        double c) {
   constexpr int kW = lanes::kWidth, L = D - 1;
   constexpr Real R = Real(Kernel::radius()), outside = 2 * R + 1;
   constexpr bool kNarrow = !std::is_same_v<Real, double>;
-  const double cz = p.position[L] + (p.image[L] != 0 ? double(p.image[L]) * g.box.length[L] : 0.0);
-  const double from = (cz - extent - g.lo[L]) * g.inverse_spacing[L] - 0.5;
-  const double to = (cz + extent - g.lo[L]) * g.inverse_spacing[L] - 0.5;
-  const Index top = g.shape[L] - 1;
-  if (!(from <= double(top) && to >= 0.0)) return true;  // no point on the last axis
-  const Index j0 = from <= 0.0 ? 0 : ceil_index(from), j1 = to >= double(top) ? top : floor_index(to);
-  if (j1 - j0 >= 2 * kW) return false;
-  if (j0 > j1) return true;
-  const int width = int(j1 - j0 + 1), groups = width > kW ? 2 : 1;
-  const double d0 = g.points[L][j0] - cz, step = g.spacing[L];
-  alignas(64) double dz[2 * kW], dz2[2 * kW];
-  alignas(64) Real dr[2 * kW];
-  for (int l = 0; l < 2 * kW; ++l) {  // the distances along the last axis, the same in every row
-    dz[l] = d0 + double(l) * step;
-    dz2[l] = l < width ? dz[l] * dz[l] : std::numeric_limits<double>::infinity();
-    dr[l] = Real(d0) + Real(l) * Real(step);
-  }
+  DiscColumns<Real>& columns = *p.columns;
+  if (columns.state == DiscColumns<Real>::unset) columns.set_up(g, p);
+  if (columns.state == DiscColumns<Real>::none) return true;
+  if (columns.state == DiscColumns<Real>::wide) return false;
+  const Index j0 = columns.j0;
+  const int width = columns.width;
+  const bool two_rows = columns.two_rows;
+  const double* const dz2 = columns.dz2;
+  const Real* const dr = columns.dr;
   const Real inverse_h = p.inverse_h, norm = p.norm, A = p.weighted[0], V = p.weight;
   const double reach2 = p.reach2;
-  for (Index i = i0; i <= i1; ++i) {
-    const double dy = g.points[L - 1][i] - c, uy = used + dy * dy;
-    const Real u = Real(uy);
-    const Index first = ((base * g.shape[L - 1] + i) - g.first_row) * g.row_stride + j0 - g.origin;
-    Real* const values = g.out + first;
-    Real* const sums = g.sums ? g.sums + first : nullptr;
-    for (int k0 = 0; k0 < groups * kW; k0 += kW) {
-      alignas(64) Real w[kW];
+  const Index rows_per_step = two_rows ? 2 : 1, second_offset = two_rows ? g.row_stride : kW;
+  auto steps = [&](auto lanes_per_step) {
+    constexpr int S = decltype(lanes_per_step)::value;
+    for (Index i = i0; i <= i1; i += rows_per_step) {
+      const bool second_row = two_rows && i < i1;  // the step's second row is on the grid
+      const double dy = g.points[L - 1][i] - c, uy = used + dy * dy;
+      const double dy2 = second_row ? g.points[L - 1][i + 1] - c : 0.0;
+      const double uy2 = !two_rows ? uy : second_row ? used + dy2 * dy2 : std::numeric_limits<double>::infinity();
+      const Real u = Real(uy), u2 = second_row ? Real(uy2) : u;
+      const Index first = ((base * g.shape[L - 1] + i) - g.first_row) * g.row_stride + j0 - g.origin;
+      alignas(64) Real w[S];
       SPHCORE_OMP_SIMD
-      for (int l = 0; l < kW; ++l) {
-        const bool inside = uy + dz2[k0 + l] <= reach2;
-        const Real d = dr[k0 + l];
-        const Real r = std::sqrt(u + d * d) * inverse_h;
+      for (int l = 0; l < S; ++l) {
+        const bool later = l >= kW;
+        const bool inside = (later ? uy2 : uy) + dz2[l] <= reach2;
+        const Real d = dr[l];
+        const Real r = std::sqrt((later ? u2 : u) + d * d) * inverse_h;
         w[l] = norm * kernel.template f<D>(inside ? (kNarrow ? std::min(r, R) : r) : outside);
       }
-      SPHCORE_OMP_SIMD
-      for (int l = 0; l < kW; ++l) values[k0 + l] += A * w[l];
-      if (sums) {
+      const int parts = S == kW || (two_rows && !second_row) ? 1 : 2;
+      for (int part = 0; part < parts; ++part) {
+        const Index at = first + (part ? second_offset : 0);
+        Real* const values = g.out + at;
+        const Real* const wp = w + part * kW;
         SPHCORE_OMP_SIMD
-        for (int l = 0; l < kW; ++l) sums[k0 + l] += V * w[l];
+        for (int l = 0; l < kW; ++l) values[l] += A * wp[l];
+        if (g.sums) {
+          Real* const sums = g.sums + at;
+          SPHCORE_OMP_SIMD
+          for (int l = 0; l < kW; ++l) sums[l] += V * wp[l];
+        }
       }
     }
-  }
+  };
+  if (width <= kW && !two_rows)
+    steps(std::integral_constant<int, kW>{});
+  else
+    steps(std::integral_constant<int, 2 * kW>{});
   return true;
 }
 
@@ -230,7 +287,7 @@ void scatter_image(const ScatterGrid<D, Real>& g, const Kernel& kernel, const Sc
   const Index i1 = to >= double(limit_hi) ? limit_hi : floor_index(to);
   if constexpr (Axis + 1 < D) {
     if constexpr (Axis + 2 == D) {
-      if (g.padded && p.image[D - 1] != p.kWalk && scatter_disc(g, kernel, p, i0, i1, used, base, extent, c)) return;
+      if (g.padded && p.image[D - 1] != p.kWalk && scatter_disc(g, kernel, p, i0, i1, used, base, c)) return;
     }
     for (Index i = i0; i <= i1; ++i) {
       const double d = g.points[Axis][i] - c;
@@ -271,10 +328,11 @@ void scatter_axis(const ScatterGrid<D, Real>& g, const Kernel& kernel, const Sca
 // The periodic images of p along each axis after the first within its whole reach: p.image.
 template <int D, class Real>
 void find_images(const ScatterGrid<D, Real>& g, ScatterParticle<D, Real>& p) {
-  const double reach = std::sqrt(p.reach2);
+  double reach = -1;  // formed at the first periodic axis
   for (int a = 1; a < D; ++a) {
     p.image[a] = 0;
     if (!g.box.periodic(a)) continue;
+    if (reach < 0) reach = std::sqrt(p.reach2);
     const double length = g.box.length[a], top = g.lo[a] + double(g.shape[a]) * g.spacing[a];
     const double x = p.position[a];
     // Image 0 alone (the usual case, without a division): it meets the grid, its neighbours don't.
@@ -386,6 +444,8 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
     grid.points[a] = coordinates[a].data();
   }
   const Simd simd = simd_selected();
+  // float32 fills sixteen lanes with two rows where they fit one register (AVX-512).
+  grid.two_rows = std::is_same_v<Real, float> && simd == Simd::avx512;
   constexpr Index kPrefetch = 8;  // entries ahead whose particle is fetched
 
   // With one field, each task sums into its thread's zeroed copy of its points, rows padded by
@@ -426,13 +486,16 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
           // vectorises at its width); lane-wise updates in a fixed order, so every set gives the
           // same sums.
           lanes::with_lanes(simd, [&](auto) {
+            DiscColumns<Real> columns;
+            PerAxis<const double*, D> coordinate;
+            for (int a = 0; a < D; ++a) coordinate[a] = search.coordinate(a);
             const Index e_end = task_start[task + 1];
             for (Index e = task_start[task]; e < e_end; ++e) {
               // A task's particles lie anywhere in the arrays: fetch those a few entries on
               // while this one is drawn.
               if (e + kPrefetch < e_end) {
                 const Index ahead = images.particle[entries[e + kPrefetch]];
-                for (int a = 0; a < D; ++a) __builtin_prefetch(search.coordinate(a) + ahead);
+                for (int a = 0; a < D; ++a) __builtin_prefetch(coordinate[a] + ahead);
                 if (particle_h.sorted) __builtin_prefetch(particle_h.sorted + ahead);
                 __builtin_prefetch(inverse_h.data() + ahead);
                 __builtin_prefetch(norm.data() + ahead);
@@ -443,10 +506,12 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
               const Index s = images.particle[entry];
               const double h = particle_h(s);
               Vector<double, D> pos;
-              for (int a = 0; a < D; ++a) pos[a] = search.coordinate(a)[s];
+              for (int a = 0; a < D; ++a) pos[a] = coordinate[a][s];
               pos[0] += images.shift[entry];
-              ScatterParticle<D, Real> particle{pos,       (R * h) * (R * h) * (1 + 1e-12), {}, inverse_h[s], norm[s],
-                                                weight[s], weighted.data() + s * nf};
+              columns.state = DiscColumns<Real>::unset;
+              ScatterParticle<D, Real> particle{
+                  pos,       (R * h) * (R * h) * (1 + 1e-12), {},      inverse_h[s], norm[s],
+                  weight[s], weighted.data() + s * nf,        &columns};
               find_images(mine, particle);
               scatter_axis<0>(mine, kernel, particle, p0, p1, 0.0, Index(0));
             }
