@@ -3,10 +3,16 @@
 // SPHCORE_OMP(...) is `#pragma omp ...` with OpenMP and nothing without (no unknown-pragma
 // warnings); SPHCORE_OMP_FOR(...) and SPHCORE_OMP_PARALLEL_FOR(...) are `omp for ...` and `omp
 // parallel for ...`; SPHCORE_OMP_SIMD is `omp simd`, which lets the compiler vectorise a loop of
-// lane-wise updates. usable_threads() bounds a requested thread count.
+// lane-wise updates. usable_threads() bounds a requested thread count. Buffer<T> is a vector
+// whose resize leaves its (trivial) elements unset, for arrays that the threads write in full:
+// no serial zeroing, and each page is first touched by the thread that writes it.
 #pragma once
 
 #include <algorithm>
+#include <memory>
+#include <new>
+#include <utility>
+#include <vector>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -37,6 +43,30 @@ inline int usable_threads(int requested) {
   return 1;
 #endif
 }
+
+/// An allocator that default-initialises (leaves a trivial element unset) where std::allocator
+/// value-initialises (zeroes).
+template <class T>
+struct DefaultInitAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = DefaultInitAllocator<U>;
+  };
+  DefaultInitAllocator() = default;
+  template <class U>
+  DefaultInitAllocator(const DefaultInitAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+
+template <class T>
+using Buffer = std::vector<T, DefaultInitAllocator<T>>;
 
 }  // namespace detail
 }  // namespace sphcore

@@ -405,11 +405,15 @@ void scatter_values(const Kernel& kernel, const Job<D>& job, int threads) {
   QueryGrid<D> g;
   // Cells of about the queries' mean spacing, or twice it when the queries are spread out (at most
   // a few per occupied cell, as on a grid): fewer cells to walk, a few more queries to test.
-  shape_query_grid(job.at, search.box(), 1.0, g);
-  const Index occupied = occupied_cells(job.at, g, threads);
-  if (double(job.at.rows()) < 4.0 * double(std::max<Index>(occupied, 1)))
-    shape_query_grid(job.at, search.box(), 2.0, g);
-  sort_queries(job.at, g, threads);
+  std::array<double, D> low, high;
+  query_bounds<D>(job.at, threads, low, high);
+  shape_query_grid<D>(job.at, search.box(), low, high, 1.0, g);
+  Buffer<Index> key = query_keys(job.at, g, threads);
+  if (double(job.at.rows()) < 4.0 * double(std::max<Index>(occupied_cells(key, g, threads), 1))) {
+    shape_query_grid<D>(job.at, search.box(), low, high, 2.0, g);
+    key = query_keys(job.at, g, threads);
+  }
+  sort_queries(key, g, threads);
   place_queries(job.at, g, threads);
 
   // Entries: each particle image along axis 0 with the cells of axis 0 it reaches, listed under

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <vector>
 
@@ -22,7 +23,7 @@ struct QueryGrid {
   std::array<Index, D> cells{}, stride{};
   std::vector<Index> start;  // the queries of cell c are the sorted queries [start[c], start[c + 1])
   std::vector<Index> order;  // the query of each sorted position
-  std::array<std::vector<double>, D> x;
+  std::array<Buffer<double>, D> x;
 };
 
 // The grid's shape for the queries `at` (inside the box on periodic axes): cells of about
@@ -30,8 +31,39 @@ struct QueryGrid {
 // most kMaxQueryCells in all.
 inline constexpr Index kMaxQueryCells = Index(1) << 24;
 
+// The queries' lowest and highest coordinate on each axis, in one pass over their rows, each
+// thread over a share of them.
 template <int D>
-void shape_query_grid(PointsRef<double, D> at, const PeriodicBox<D>& box, double factor, QueryGrid<D>& g) {
+void query_bounds(PointsRef<double, D> at, int threads, std::array<double, D>& low, std::array<double, D>& high) {
+  const Index m = at.rows();
+  const int shares = int(std::max<Index>(1, std::min<Index>(usable_threads(threads), m / 65536)));
+  std::vector<std::array<double, 2 * D>> share_bounds(static_cast<std::size_t>(shares));
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static, 1) num_threads(shares))
+  for (int share = 0; share < shares; ++share) {
+    std::array<double, 2 * D> b;
+    for (int a = 0; a < D; ++a) b[a] = b[D + a] = at(m * share / shares, a);
+    for (Index i = m * share / shares; i < m * (share + 1) / shares; ++i)
+      for (int a = 0; a < D; ++a) {
+        const double v = at(i, a);
+        b[a] = v < b[a] ? v : b[a];
+        b[D + a] = v > b[D + a] ? v : b[D + a];
+      }
+    share_bounds[static_cast<std::size_t>(share)] = b;
+  }
+  for (int a = 0; a < D; ++a) {
+    low[a] = share_bounds[0][a];
+    high[a] = share_bounds[0][D + a];
+    for (const auto& b : share_bounds) {
+      low[a] = std::min(low[a], b[a]);
+      high[a] = std::max(high[a], b[D + a]);
+    }
+  }
+}
+
+// The queries' bounding box (m >= 1): `low` and `high` from query_bounds.
+template <int D>
+void shape_query_grid(PointsRef<double, D> at, const PeriodicBox<D>& box, const std::array<double, D>& low,
+                      const std::array<double, D>& high, double factor, QueryGrid<D>& g) {
   const Index m = at.rows();
   std::array<double, D> extent{};
   double volume = 1;
@@ -41,9 +73,8 @@ void shape_query_grid(PointsRef<double, D> at, const PeriodicBox<D>& box, double
       g.lo[a] = 0;
       extent[a] = g.length[a] = box.length[a];
     } else {
-      const double low = at.col(a).minCoeff(), high = at.col(a).maxCoeff();
-      g.lo[a] = low;
-      extent[a] = high - low;
+      g.lo[a] = low[a];
+      extent[a] = high[a] - low[a];
       g.length[a] = 0;
     }
     if (extent[a] > 0) {
@@ -71,19 +102,21 @@ void shape_query_grid(PointsRef<double, D> at, const PeriodicBox<D>& box, double
 }
 
 // The cell of coordinate v on axis a (clamped: the bounding box's top face is in the last cell).
+// Past the clamps c is at least 1, so the conversion truncates it to its floor (no call to
+// std::floor, a library call on baseline x86-64).
 template <int D>
 Index query_cell(const QueryGrid<D>& g, int a, double v) {
-  const double c = std::floor((v - g.lo[a]) / g.edge[a]);
-  return c <= 0 ? 0 : (c >= double(g.cells[a] - 1) ? g.cells[a] - 1 : Index(c));
+  const double c = (v - g.lo[a]) / g.edge[a];
+  return c < 1 ? 0 : (c >= double(g.cells[a] - 1) ? g.cells[a] - 1 : Index(c));
 }
 
 // The queries in cell order (a stable counting sort, on threads): g.start[c] the first position
 // of cell c, g.order the query at each position.
 template <int D>
-std::vector<Index> query_keys(PointsRef<double, D> at, const QueryGrid<D>& g, int threads) {
+Buffer<Index> query_keys(PointsRef<double, D> at, const QueryGrid<D>& g, int threads) {
   (void)threads;  // unused without OpenMP
   const Index m = at.rows();
-  std::vector<Index> key(static_cast<std::size_t>(m));
+  Buffer<Index> key(static_cast<std::size_t>(m));
   SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(threads))
   for (Index i = 0; i < m; ++i) {
     Index k = 0;
@@ -100,22 +133,25 @@ Index cell_count(const QueryGrid<D>& g) {
   return total;
 }
 
+// The queries sorted by their keys (query_keys of the grid's present shape).
 template <int D>
-void sort_queries(PointsRef<double, D> at, QueryGrid<D>& g, int threads) {
-  const std::vector<Index> key = query_keys(at, g, threads);
-  list_by_bucket(key.data(), key.data(), at.rows(), cell_count(g), threads, g.start, g.order);
+void sort_queries(const Buffer<Index>& key, QueryGrid<D>& g, int threads) {
+  list_by_bucket(key.data(), key.data(), Index(key.size()), cell_count(g), threads, g.start, g.order);
 }
 
-// The number of cells of g that hold a query (without sorting them).
+// The number of cells of g that hold a query, from the queries' keys (without sorting them): the
+// threads mark the cells of their shares of the queries, then count their shares of the cells.
 template <int D>
-Index occupied_cells(PointsRef<double, D> at, const QueryGrid<D>& g, int threads) {
-  const std::vector<Index> key = query_keys(at, g, threads);
-  std::vector<unsigned char> held(static_cast<std::size_t>(cell_count(g)), 0);
+Index occupied_cells(const Buffer<Index>& key, const QueryGrid<D>& g, int threads) {
+  const Index m = Index(key.size()), cells = cell_count(g);
+  const int workers = usable_threads(threads);
+  (void)workers;                                                                  // unused without OpenMP
+  std::vector<std::atomic<unsigned char>> held(static_cast<std::size_t>(cells));  // zeroed
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers))
+  for (Index i = 0; i < m; ++i) held[key[i]].store(1, std::memory_order_relaxed);
   Index occupied = 0;
-  for (const Index k : key) {
-    occupied += held[k] ? 0 : 1;
-    held[k] = 1;
-  }
+  SPHCORE_OMP_PARALLEL_FOR(schedule(static) num_threads(workers) reduction(+ : occupied))
+  for (Index c = 0; c < cells; ++c) occupied += held[c].load(std::memory_order_relaxed);
   return occupied;
 }
 
