@@ -31,8 +31,8 @@ struct QueryGrid {
 // most kMaxQueryCells in all.
 inline constexpr Index kMaxQueryCells = Index(1) << 24;
 
-// The queries' lowest and highest coordinate on each axis, in one pass over their rows, each
-// thread over a share of them.
+// The queries' lowest and highest coordinate on each axis (at least one query), in one pass over
+// their rows, each thread over a share of them.
 template <int D>
 void query_bounds(PointsRef<double, D> at, int threads, std::array<double, D>& low, std::array<double, D>& high) {
   const Index m = at.rows();
