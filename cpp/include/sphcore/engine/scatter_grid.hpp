@@ -70,7 +70,7 @@ template <int D, class Real>
 struct ScatterParticle {
   static constexpr Index kWalk = std::numeric_limits<Index>::min();
   Vector<double, D> position;
-  double reach2;
+  double reach2, reach;  // reach = sqrt(reach2), formed once for the particle's walks
   // Per axis after the first: the one periodic image whose support meets the grid (0 on open
   // axes), or kWalk when several may.
   PerAxis<Index, D> image;
@@ -115,7 +115,7 @@ struct DiscColumns {
   template <int D>
   SPHCORE_ALWAYS_INLINE void set_up(const ScatterGrid<D, Real>& g, const ScatterParticle<D, Real>& p) {
     constexpr int kW = lanes::kWidth, L = D - 1;
-    const double reach = std::sqrt(p.reach2);
+    const double reach = p.reach;
     const double cz = p.position[L] + (p.image[L] != 0 ? double(p.image[L]) * g.box.length[L] : 0.0);
     const double from = (cz - reach - g.lo[L]) * g.inverse_spacing[L] - 0.5;
     const double to = (cz + reach - g.lo[L]) * g.inverse_spacing[L] - 0.5;
@@ -308,7 +308,7 @@ void scatter_axis(const ScatterGrid<D, Real>& g, const Kernel& kernel, const Sca
                   Index p1, double used, Index base) {
   const double remaining = p.reach2 - used;
   if (remaining < 0) return;
-  const double extent = std::sqrt(remaining);
+  const double extent = Axis == 0 ? p.reach : std::sqrt(remaining);  // used = 0 on axis 0
   const double length = g.box.length[Axis];
   if (Axis == 0 || p.image[Axis] != p.kWalk) {  // one image (always on open axes): no walk
     const Index k = Axis == 0 ? 0 : p.image[Axis];
@@ -328,11 +328,10 @@ void scatter_axis(const ScatterGrid<D, Real>& g, const Kernel& kernel, const Sca
 // The periodic images of p along each axis after the first within its whole reach: p.image.
 template <int D, class Real>
 void find_images(const ScatterGrid<D, Real>& g, ScatterParticle<D, Real>& p) {
-  double reach = -1;  // formed at the first periodic axis
+  const double reach = p.reach;
   for (int a = 1; a < D; ++a) {
     p.image[a] = 0;
     if (!g.box.periodic(a)) continue;
-    if (reach < 0) reach = std::sqrt(p.reach2);
     const double length = g.box.length[a], top = g.lo[a] + double(g.shape[a]) * g.spacing[a];
     const double x = p.position[a];
     // Image 0 alone (the usual case, without a division): it meets the grid, its neighbours don't.
@@ -509,9 +508,9 @@ bool scatter_to_grid(const LevelledGrid<D>& search, ParticleH particle_h, const 
               for (int a = 0; a < D; ++a) pos[a] = coordinate[a][s];
               pos[0] += images.shift[entry];
               columns.state = DiscColumns<Real>::unset;
-              ScatterParticle<D, Real> particle{
-                  pos,       (R * h) * (R * h) * (1 + 1e-12), {},      inverse_h[s], norm[s],
-                  weight[s], weighted.data() + s * nf,        &columns};
+              const double reach2 = (R * h) * (R * h) * (1 + 1e-12);
+              ScatterParticle<D, Real> particle{pos,     reach2,    std::sqrt(reach2),        {},      inverse_h[s],
+                                                norm[s], weight[s], weighted.data() + s * nf, &columns};
               find_images(mine, particle);
               scatter_axis<0>(mine, kernel, particle, p0, p1, 0.0, Index(0));
             }
