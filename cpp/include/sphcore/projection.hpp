@@ -89,19 +89,77 @@ void rows_of(double y, double reach, const ImageGeometry& g, ProjectionMethod me
 // Rows of pixels a task owns: rows first..last, whose values start at `out` (nx * fields per
 // row) and sums at `sums` (nx per row, or null), with scratch room for two rows of edges and
 // for a row's w and columns.
+struct PencilBatch;
 struct ImageRun {
   Index first, last;
   double* out;
   double* sums;
   double* below;          // nx values
   double* above;          // nx values
-  double* w;              // nx + 8 values
-  double* values;         // nx + 8 values
   const double* offsets;  // nx + 8 values: 0, 1, 2, ...
   double* edges;          // nx + 2 values: the pixel method's column lines
   double* fluxes;         // nx + 2 values
   ColumnTables::EdgeScratch* scratch;
+  PencilBatch* batch;
 };
+
+// The pencil's pixels of a task, particle after particle and row after row, waiting for their
+// columns: each row's pixels of a particle (a segment) put their w = (distance / h)^2 side by
+// side in w, so that the columns of many rows and particles are evaluated in one long loop of
+// lanes (rows of a few pixels, one after another, left the lanes idle on each row's dependent
+// chain of a square root, a table row's load and a polynomial), then added to the image
+// segment after segment, in the order the particles were visited.
+struct PencilBatch {
+  struct Segment {
+    Index iy, i0, count, at;  // the row, its first pixel, how many, where their w start
+    const double* c;          // the particle's coefficients
+    double scale, weight;     // 1 / h^2, and the particle's weight
+  };
+  explicit PencilBatch(Index nx)
+      : capacity(std::max<Index>(2048, nx + lanes::kWidth)),
+        w(static_cast<std::size_t>(capacity + lanes::kWidth), 0.0),  // finite past any segment
+        values(w.size()) {}
+  Index capacity, size = 0;
+  std::vector<double> w, values;
+  std::vector<Segment> segments;
+};
+
+// The columns of the batch's w, added to the rows of `run` (nx pixels of nf values a row), and
+// the batch emptied.
+template <class Lanes>
+SPHCORE_ALWAYS_INLINE void flush_pencil(const RadialTable::Lanes<Lanes>& column, const ImageRun& run, Index nx,
+                                        Index nf) {
+  using V = typename Lanes::V;
+  PencilBatch& batch = *run.batch;
+  const double* w = batch.w.data();
+  double* values = batch.values.data();
+  V value;
+  for (Index l = 0; l < batch.size; l += lanes::kWidth) {
+    column(Lanes::loadu(w + l), value);
+    Lanes::storeu(values + l, value);
+  }
+  for (const PencilBatch::Segment& s : batch.segments) {
+    const double* F = values + s.at;
+    if (nf == 1 && !run.sums) {
+      double* row = run.out + (s.iy - run.first) * nx + s.i0;
+      const V c0 = Lanes::set1(s.c[0]), scale = Lanes::set1(s.scale);
+      for (Index l = 0; l < s.count; l += lanes::kWidth) {
+        const V amount = Lanes::mul(c0, Lanes::mul(Lanes::loadu(F + l), scale));
+        Lanes::store_n(row + l, Lanes::add(Lanes::load_n(row + l, s.count - l), amount), s.count - l);
+      }
+    } else {
+      for (Index l = 0; l < s.count; ++l) {
+        if (!(F[l] > 0)) continue;
+        const double amount = F[l] * s.scale;
+        double* out = run.out + ((s.iy - run.first) * nx + s.i0 + l) * nf;
+        for (Index f = 0; f < nf; ++f) out[f] += s.c[f] * amount;
+        if (run.sums) run.sums[(s.iy - run.first) * nx + s.i0 + l] += s.weight * amount;
+      }
+    }
+  }
+  batch.size = 0;
+  batch.segments.clear();
+}
 
 // The pixel method's flux up through the row line at y (in units of h from the particle) of the
 // pixels first..last, between their column lines edges[ix - i0] and edges[ix + 1 - i0]: into
@@ -118,8 +176,10 @@ SPHCORE_ALWAYS_INLINE void row_line_fluxes(const ColumnTables& tables, const dou
 // its images along x; the pencil's columns, and the points of the pixel method's edges, eight at
 // a time in lanes L.
 template <ProjectionMethod Method, class Lanes>
-SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const ImageGeometry& g, const ImageRun& run,
-                                       double px, double py, double h, const double* c, Index nf, double weight) {
+SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const RadialTable::Lanes<Lanes>& column,
+                                       const ImageGeometry& g, const ImageRun& run, double px, double py, double h,
+                                       const double* c, Index nf, double weight) {
+  using V = typename Lanes::V;
   const double R = tables.radius(), reach = R * h, inverse_h = 1 / h;
   const double lo_x = g.lo[0], dx = g.spacing[0], L = g.period[0], lo_y = g.lo[1], dy = g.spacing[1];
   const Index nx = g.shape[0];
@@ -148,25 +208,23 @@ SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const ImageGe
         const double from = (x - extent - lo_x) / dx - 0.5, to = (x + extent - lo_x) / dx - 0.5;
         if (!(from <= double(nx - 1) && to >= 0.0)) continue;
         const Index i0 = from <= 0.0 ? 0 : ceil_index(from), i1 = to >= double(nx - 1) ? nx - 1 : floor_index(to);
-        // F at the row's pixels i0..i1 (w computed for up to seven more, unused).
-        const Index count = i1 - i0 + 1, padded = (count + lanes::kWidth - 1) / lanes::kWidth * lanes::kWidth;
-        double *w = run.w, *values = run.values;
-        // u at pixel i0 + l, its centre's index i0 + l + 1/2 formed as a double (exactly, so that
-        // the centre is what any image cut at these pixels computes) from l read as a double:
-        // AVX2 has no conversion of 64-bit integers to doubles, which kept this loop scalar.
-        const double first = double(i0) + 0.5;
-        for (Index l = 0; l < padded; ++l) {
-          const double u = (lo_x + (first + run.offsets[l]) * dx - x) * inverse_h;
-          w[l] = u * u + v2;
+        // w at the row's pixels i0..i1, eight at a time, into the batch. u at pixel i0 + l, its
+        // centre's index i0 + l + 1/2 formed as a double (exactly, so that the centre is what any
+        // image cut at these pixels computes) from l read as a double: AVX2 has no conversion
+        // of 64-bit integers to doubles.
+        const Index count = i1 - i0 + 1;
+        PencilBatch& batch = *run.batch;
+        if (batch.size + count > batch.capacity) flush_pencil<Lanes>(column, run, nx, nf);
+        const V first = Lanes::set1(double(i0) + 0.5), origin = Lanes::set1(lo_x), step = Lanes::set1(dx);
+        const V centre = Lanes::set1(x), per_h = Lanes::set1(inverse_h), v2_lanes = Lanes::set1(v2);
+        double* w = batch.w.data() + batch.size;
+        for (Index l = 0; l < count; l += lanes::kWidth) {  // up to seven more, overwritten by the next
+          const V index = Lanes::add(first, Lanes::loadu(run.offsets + l));
+          const V u = Lanes::mul(Lanes::sub(Lanes::add(origin, Lanes::mul(index, step)), centre), per_h);
+          Lanes::storeu(w + l, Lanes::add(Lanes::mul(u, u), v2_lanes));
         }
-        tables.template columns<Lanes>(w, values, count);
-        if (nf == 1 && !run.sums) {
-          double* row = run.out + (iy - run.first) * nx + i0;
-          for (Index l = 0; l < count; ++l) row[l] += c[0] * (values[l] * scale);
-        } else {
-          for (Index l = 0; l < count; ++l)
-            if (values[l] > 0) add(iy, i0 + l, values[l] * scale);
-        }
+        batch.segments.push_back({iy, i0, count, batch.size, c, scale, weight});
+        batch.size += count;
       }
     }
   } else {
@@ -277,10 +335,11 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
   std::exception_ptr error;
   SPHCORE_OMP(parallel num_threads(workers))
   {
-    std::vector<double> scratch(static_cast<std::size_t>(7 * nx + 3 * lanes::kWidth + 4));
-    double* offsets = scratch.data() + 4 * nx + 2 * lanes::kWidth;
+    std::vector<double> scratch(static_cast<std::size_t>(5 * nx + 2 * lanes::kWidth + 4));
+    double* offsets = scratch.data() + 2 * nx;
     double* edges = offsets + nx + lanes::kWidth;  // nx + 2 values, then nx + 2 fluxes
     detail::ColumnTables::EdgeScratch edge_scratch(tables);
+    detail::PencilBatch batch(method == ProjectionMethod::pencil ? nx : 0);
     for (Index l = 0; l < nx + lanes::kWidth; ++l) offsets[l] = double(l);
     SPHCORE_OMP_FOR(schedule(dynamic, 1))
     for (Index task = 0; task < tasks; ++task) {
@@ -293,13 +352,13 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
                                    p.weights ? sums.data() + first * nx : nullptr,
                                    scratch.data(),
                                    scratch.data() + nx,
-                                   scratch.data() + 2 * nx,
-                                   scratch.data() + 3 * nx + lanes::kWidth,
                                    offsets,
                                    edges,
                                    edges + nx + 2,
-                                   &edge_scratch};
+                                   &edge_scratch,
+                                   &batch};
         auto visit = [&](auto method_tag, auto lanes_type) {
+          const auto column = tables.template column_lanes<decltype(lanes_type)>();
           const Index e_end = task_start[task + 1];
           for (Index e = task_start[task]; e < e_end; ++e) {
             // The particles of a task lie anywhere in the arrays: fetch those a few entries on
@@ -313,9 +372,11 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
             }
             const Index entry = entries[e], j = images.particle[entry];
             detail::project_run<decltype(method_tag)::value, decltype(lanes_type)>(
-                tables, g, run, p.x[j], p.y[j] + images.shift[entry], h_of(j), p.coefficients + j * nf, nf,
+                tables, column, g, run, p.x[j], p.y[j] + images.shift[entry], h_of(j), p.coefficients + j * nf, nf,
                 p.weights ? p.weights[j] : 0.0);
           }
+          if constexpr (decltype(method_tag)::value == ProjectionMethod::pencil)
+            detail::flush_pencil<decltype(lanes_type)>(column, run, nx, nf);
         };
         using Pencil = std::integral_constant<ProjectionMethod, ProjectionMethod::pencil>;
         using Pixel = std::integral_constant<ProjectionMethod, ProjectionMethod::pixel>;

@@ -18,12 +18,13 @@
 // kFastDegree in powers of the position in the bin, refitted from the cells and checked against
 // them at points between its nodes: a point then needs no search beyond its piece. Each bin's
 // eight coefficients are one 64-byte row, so eight points go through one pass of lanes
-// (pairs/lanes.hpp) with their rows loaded and transposed (AVX2 gathers cost several times
-// more), then Horner's rule; scalar loops take Estrin's scheme, whose products do not wait on
-// each other. Bins that do not meet the tolerance (the few near a singular point, or where a
-// peaked function changes faster than a bin) hold NaN, and the points that fall in them are
-// evaluated from the cells. (Cubics in 4,096 bins were tried: too many bins of the one-piece
-// kernels missed the tolerance near w = 0, where dw / dv is largest.)
+// (pairs/lanes.hpp) with their rows loaded and transposed in registers (with AVX-512 gathers
+// made the pencil image 1.7 times slower, with AVX2 several times), then Estrin's scheme, whose
+// products do not wait on each other, in lanes and in scalar loops alike. Bins that do not meet the
+// tolerance (the few near a singular point, or where a peaked function changes faster than a
+// bin) hold NaN, and the points that fall in them are evaluated from the cells. (Cubics in
+// 4,096 bins were tried: too many bins of the one-piece kernels missed the tolerance near w = 0,
+// where dw / dv is largest.)
 #pragma once
 
 #include <algorithm>
@@ -147,50 +148,77 @@ class RadialTable {
     return value == value ? value : (*this)(w);
   }
 
-  /// The function at w[0..n) into out[0..n), from the uniform bins, eight at a time in lanes L,
-  /// and 0 where w >= zero_from or the function is below 0: w and out have room for n rounded up
-  /// to eight, and w holds finite values >= 0 there.
+  /// The uniform bins' evaluation in lanes L, eight points at a time, with the pieces' constants
+  /// set up once: f(w, out) sets out to the function at the lanes of w (finite, >= 0), and to 0
+  /// where w >= zero_from or the function is below 0. (Into out, not returned: a returned
+  /// AVX-512 value would change the ABI of a function that has no target of its own.)
   template <class L>
-  SPHCORE_ALWAYS_INLINE void fast_many(const double* w, double* out, Index n, double zero_from) const {
+  class Lanes {
+   public:
     using V = typename L::V;
-    constexpr int kWidth = lanes::kWidth, kMostPieces = 4;
-    constexpr lanes::Mask all = lanes::live(kWidth);
-    const int pieces = static_cast<int>(pieces_.size());
-    if (pieces > kMostPieces) {
-      for (Index i = 0; i < n; ++i) out[i] = w[i] < zero_from ? std::max(0.0, fast(w[i])) : 0.0;
-      return;
-    }
-    V top[kMostPieces], scale[kMostPieces], first[kMostPieces];
-    for (int k = 0; k < pieces; ++k) {
-      top[k] = L::set1(pieces_[k].top);
-      scale[k] = L::set1(pieces_[k].uniform_scale);
-      first[k] = L::set1(double(k * kBins));
-    }
-    const V zero = L::set1(0.0), edge = L::set1(zero_from);
-    const double* rows = this->rows();
-    for (Index start = 0; start < n; start += kWidth) {
-      const V wv = L::loadu(w + start);
-      V piece_top = top[0], piece_scale = scale[0], piece_first = first[0];
-      for (int k = 1; k < pieces; ++k) {  // past the top of the piece below
-        const lanes::Mask up = L::le(top[k - 1], wv, lanes::live(kWidth)), stay = ~up & lanes::live(kWidth);
-        piece_top = L::add(L::keep(up, top[k]), L::keep(stay, piece_top));
-        piece_scale = L::add(L::keep(up, scale[k]), L::keep(stay, piece_scale));
-        piece_first = L::add(L::keep(up, first[k]), L::keep(stay, piece_first));
+    static constexpr int kMostPieces = 4;
+    SPHCORE_ALWAYS_INLINE Lanes(const RadialTable& table, double zero_from)
+        : table_(table), rows_(table.rows()), pieces_(static_cast<int>(table.pieces_.size())) {
+      for (int k = 0; k < std::min(pieces_, kMostPieces); ++k) {
+        top_[k] = L::set1(table.pieces_[k].top);
+        scale_[k] = L::set1(table.pieces_[k].uniform_scale);
+        first_[k] = L::set1(double(k * kBins));
       }
-      const V t = L::mul(L::sqrt(L::max(zero, L::sub(piece_top, wv))), piece_scale);
+      zero_ = L::set1(0.0);
+      edge_ = L::set1(zero_from);
+      zero_from_ = zero_from;
+    }
+    SPHCORE_ALWAYS_INLINE void operator()(const V& wv, V& out) const {
+      constexpr lanes::Mask all = lanes::live(lanes::kWidth);
+      if (pieces_ > kMostPieces) {  // the table's scalar form, lane by lane
+        double w[lanes::kWidth];
+        L::storeu(w, wv);
+        for (double& x : w) x = x < zero_from_ ? std::max(0.0, table_.fast(x)) : 0.0;
+        out = L::loadu(w);
+        return;
+      }
+      V piece_top = top_[0], piece_scale = scale_[0], piece_first = first_[0];
+      for (int k = 1; k < pieces_; ++k) {  // past the top of the piece below
+        const lanes::Mask up = L::le(top_[k - 1], wv, all), stay = ~up & all;
+        piece_top = L::add(L::keep(up, top_[k]), L::keep(stay, piece_top));
+        piece_scale = L::add(L::keep(up, scale_[k]), L::keep(stay, piece_scale));
+        piece_first = L::add(L::keep(up, first_[k]), L::keep(stay, piece_first));
+      }
+      const V t = L::mul(L::sqrt(L::max(zero_, L::sub(piece_top, wv))), piece_scale);
       const V b = L::floor_below(t, double(kBins - 1));
-      std::int32_t at[kWidth];
+      std::int32_t at[lanes::kWidth];
       L::store_index(at, L::add(piece_first, b));
-      V value = L::template polynomial_rows<kFastDegree>(rows, at, L::sub(t, b));
-      double* o = out + start;
+      V value = L::template polynomial_rows<kFastDegree>(rows_, at, L::sub(t, b));
       const lanes::Mask missed = all & ~L::le(value, value, all);  // NaN: a bin the fit did not meet
       if (missed) {
+        double w[lanes::kWidth], o[lanes::kWidth];
+        L::storeu(w, wv);
         L::storeu(o, value);
-        for (int l = 0; l < kWidth; ++l)
-          if ((missed >> l) & 1u) o[l] = (*this)(w[start + l]);
+        for (int l = 0; l < lanes::kWidth; ++l)
+          if ((missed >> l) & 1u) o[l] = table_(w[l]);
         value = L::loadu(o);
       }
-      L::storeu(o, L::max(zero, L::keep(all & ~L::le(edge, wv, all), value)));
+      out = L::max(zero_, L::keep(all & ~L::le(edge_, wv, all), value));
+    }
+
+   private:
+    const RadialTable& table_;
+    const double* rows_;
+    int pieces_;
+    V top_[kMostPieces], scale_[kMostPieces], first_[kMostPieces];
+    V zero_, edge_;
+    double zero_from_;
+  };
+
+  /// The function at w[0..n) into out[0..n), as Lanes<L> gives it: w and out have room for n
+  /// rounded up to eight, and w holds finite values >= 0 there.
+  template <class L>
+  SPHCORE_ALWAYS_INLINE void fast_many(const double* w, double* out, Index n, double zero_from) const {
+    const Lanes<L> f(*this, zero_from);
+    typename L::V value;
+    for (Index start = 0; start < n; start += lanes::kWidth) {
+      f(L::loadu(w + start), value);
+      L::storeu(out + start, value);
     }
   }
 
@@ -202,14 +230,11 @@ class RadialTable {
   }
 
  private:
-  // A bin's polynomial at f, by Estrin's scheme: four levels of independent products instead of
-  // Horner's seven in a chain, for the scalar loops that evaluate one point after another.
+  // A bin's polynomial at f, by Estrin's scheme, as the lanes evaluate it.
   static double polynomial(const double* c, double f) {
-    static_assert(kFastDegree == 7, "Estrin's scheme below is written for degree 7");
-    const double f2 = f * f, f4 = f2 * f2;
-    const double low = (c[0] + c[1] * f) + f2 * (c[2] + c[3] * f);
-    const double high = (c[4] + c[5] * f) + f2 * (c[6] + c[7] * f);
-    return low + f4 * high;
+    double p;
+    detail::polynomial<kFastDegree, ScalarOps>(c, f, p);
+    return p;
   }
   static double clenshaw(const double* coefficients, double x) {
     const double two_x = 2 * x;

@@ -109,6 +109,30 @@ inline Simd simd_selected() {
   return selected;
 }
 
+// The polynomial sum_i c[i] f^i of degree D into p, with Ops::fmadd(a, b, c) = a b + c and
+// Ops::mul: of degree 7 by Estrin's scheme (four levels of products that do not wait on each
+// other, where Horner's rule chains seven), otherwise by Horner's rule. The same order for
+// scalars and lanes. (The result is stored, not returned: a returned AVX-512 value would change
+// the ABI of a function that has no target of its own.)
+SPHCORE_LANES_CODE_BEGIN
+template <int D, class Ops, class T>
+SPHCORE_ALWAYS_INLINE void polynomial(const T* c, const T& f, T& p) {
+  if constexpr (D == 7) {
+    const T f2 = Ops::mul(f, f), f4 = Ops::mul(f2, f2);
+    const T low = Ops::fmadd(Ops::fmadd(c[3], f, c[2]), f2, Ops::fmadd(c[1], f, c[0]));
+    const T high = Ops::fmadd(Ops::fmadd(c[7], f, c[6]), f2, Ops::fmadd(c[5], f, c[4]));
+    p = Ops::fmadd(high, f4, low);
+  } else {
+    p = c[D];
+    for (int i = D - 1; i >= 0; --i) p = Ops::fmadd(p, f, c[i]);
+  }
+}
+SPHCORE_LANES_CODE_END
+struct ScalarOps {
+  static double fmadd(double a, double b, double c) { return a * b + c; }
+  static double mul(double a, double b) { return a * b; }
+};
+
 // The fixed order in which the eight partial sums of a pair loop are combined.
 inline double combine_lanes(const double* p) {
   return ((p[0] + p[4]) + (p[2] + p[6])) + ((p[1] + p[5]) + (p[3] + p[7]));
@@ -245,16 +269,14 @@ struct Portable {
     for (int l = 0; l < kWidth; ++l) p[l] = static_cast<std::int32_t>(a.v[l]);
   }
   /// Lane l: sum_{i <= Degree} c_i f^i with c_i = rows[8 at[l] + i], from rows of eight
-  /// (64-byte aligned), by Horner's rule.
+  /// (64-byte aligned), by detail::polynomial (Estrin's scheme at degree 7).
   template <int Degree>
   static V polynomial_rows(const double* rows, const std::int32_t* at, const V& f) {
     static_assert(Degree >= 0 && Degree < 8, "rows hold eight coefficients");
     V r;
     for (int l = 0; l < kWidth; ++l) {
       const double* row = rows + 8 * std::ptrdiff_t(at[l]);
-      double value = row[Degree];
-      for (int i = Degree - 1; i >= 0; --i) value = value * f.v[l] + row[i];
-      r.v[l] = value;
+      detail::polynomial<Degree, detail::ScalarOps>(row, f.v[l], r.v[l]);
     }
     return r;
   }
@@ -393,25 +415,27 @@ struct Avx2 {
     c2 = _mm256_permute2f128_pd(t0, t2, 0x31);
     c3 = _mm256_permute2f128_pd(t1, t3, 0x31);
   }
-  // polynomial_rows for four lanes: the rows transposed (c[i] holds coefficient i of each).
-  template <int Degree>
-  SPHCORE_TARGET_AVX2 static __m256d polynomial_half(const double* rows, const std::int32_t* at, __m256d f) {
-    static_assert(Degree >= 0 && Degree < 8, "rows hold eight coefficients");
-    const double *r0 = rows + 8 * std::ptrdiff_t(at[0]), *r1 = rows + 8 * std::ptrdiff_t(at[1]);
-    const double *r2 = rows + 8 * std::ptrdiff_t(at[2]), *r3 = rows + 8 * std::ptrdiff_t(at[3]);
-    __m256d c[8];
-    transpose4(_mm256_load_pd(r0), _mm256_load_pd(r1), _mm256_load_pd(r2), _mm256_load_pd(r3), c[0], c[1], c[2], c[3]);
-    if (Degree >= 4)
-      transpose4(_mm256_load_pd(r0 + 4), _mm256_load_pd(r1 + 4), _mm256_load_pd(r2 + 4), _mm256_load_pd(r3 + 4), c[4],
-                 c[5], c[6], c[7]);
-    __m256d value = c[Degree];
-#pragma GCC unroll 8
-    for (int i = Degree - 1; i >= 0; --i) value = _mm256_fmadd_pd(value, f, c[i]);
-    return value;
-  }
+  // polynomial_rows: the rows transposed in two halves of four lanes (c[i] holds coefficient i
+  // of each lane).
   template <int Degree>
   SPHCORE_TARGET_AVX2 static V polynomial_rows(const double* rows, const std::int32_t* at, const V& f) {
-    return {polynomial_half<Degree>(rows, at, f.lo), polynomial_half<Degree>(rows, at + 4, f.hi)};
+    static_assert(Degree >= 0 && Degree < 8, "rows hold eight coefficients");
+    V c[8];
+    for (int half = 0; half < 2; ++half) {
+      const std::int32_t* a = at + 4 * half;
+      const double *r0 = rows + 8 * std::ptrdiff_t(a[0]), *r1 = rows + 8 * std::ptrdiff_t(a[1]);
+      const double *r2 = rows + 8 * std::ptrdiff_t(a[2]), *r3 = rows + 8 * std::ptrdiff_t(a[3]);
+      __m256d t[8];
+      transpose4(_mm256_load_pd(r0), _mm256_load_pd(r1), _mm256_load_pd(r2), _mm256_load_pd(r3), t[0], t[1], t[2],
+                 t[3]);
+      if (Degree >= 4)
+        transpose4(_mm256_load_pd(r0 + 4), _mm256_load_pd(r1 + 4), _mm256_load_pd(r2 + 4), _mm256_load_pd(r3 + 4), t[4],
+                   t[5], t[6], t[7]);
+      for (int i = 0; i <= Degree; ++i) (half ? c[i].hi : c[i].lo) = t[i];
+    }
+    V p;
+    detail::polynomial<Degree, Avx2>(c, f, p);
+    return p;
   }
   SPHCORE_TARGET_AVX2 static double sum(const V& a) {
     double p[kWidth];
@@ -476,10 +500,27 @@ struct Avx512 {
   }
   template <int Degree>
   SPHCORE_TARGET_AVX512 static V polynomial_rows(const double* rows, const std::int32_t* at, V f) {
-    // AVX-512F implies AVX2: two halves of four, then joined
-    const __m256d lo = Avx2::polynomial_half<Degree>(rows, at, _mm512_castpd512_pd256(f));
-    const __m256d hi = Avx2::polynomial_half<Degree>(rows, at + 4, _mm512_extractf64x4_pd(f, 1));
-    return _mm512_insertf64x4(_mm512_castpd256_pd512(lo), hi, 1);
+    static_assert(Degree >= 0 && Degree < 8, "rows hold eight coefficients");
+    // The eight rows transposed in registers (c[i] holds coefficient i of each lane): pairs of
+    // rows interleaved, then their 128-bit blocks twice.
+    __m512d r[8], t[8], u[8], c[8];
+    for (int l = 0; l < 8; ++l) r[l] = _mm512_load_pd(rows + 8 * std::ptrdiff_t(at[l]));
+    for (int l = 0; l < 8; l += 2) {
+      t[l] = _mm512_unpacklo_pd(r[l], r[l + 1]);      // coefficients 0, 2, 4, 6 of rows l, l + 1
+      t[l + 1] = _mm512_unpackhi_pd(r[l], r[l + 1]);  // 1, 3, 5, 7
+    }
+    for (int l = 0; l < 8; l += 4)
+      for (int odd = 0; odd < 2; ++odd) {
+        u[l + odd] = _mm512_shuffle_f64x2(t[l + odd], t[l + 2 + odd], _MM_SHUFFLE(2, 0, 2, 0));      // 0, 4 (1, 5)
+        u[l + 2 + odd] = _mm512_shuffle_f64x2(t[l + odd], t[l + 2 + odd], _MM_SHUFFLE(3, 1, 3, 1));  // 2, 6 (3, 7)
+      }
+    for (int i = 0; i < 4; ++i) {  // u[i]: coefficients i and i + 4 of rows 0-3; u[4 + i]: of rows 4-7
+      c[i] = _mm512_shuffle_f64x2(u[i], u[4 + i], _MM_SHUFFLE(2, 0, 2, 0));
+      c[i + 4] = _mm512_shuffle_f64x2(u[i], u[4 + i], _MM_SHUFFLE(3, 1, 3, 1));
+    }
+    V p;
+    detail::polynomial<Degree, Avx512>(c, f, p);
+    return p;
   }
   SPHCORE_TARGET_AVX512 static double sum(V a) {
     double p[kWidth];
