@@ -22,7 +22,10 @@
 // made the pencil image 1.7 times slower, with AVX2 several times), then Estrin's scheme, whose
 // products do not wait on each other, in lanes and in scalar loops alike. Bins that do not meet the
 // tolerance (the few near a singular point, or where a peaked function changes faster than a
-// bin) hold NaN, and the points that fall in them are evaluated from the cells. (Cubics in
+// bin) hold NaN, and the points that fall in them are evaluated from the bin's 16 sub-bins,
+// fitted in the same way, or from the cells where a sub-bin misses too (the one that holds the
+// singular point): at 1e5 particles, 5 % of the pencil's lanes of eight held such a point, and
+// the cells alone cost it 10 % of its time. (Cubics in
 // 4,096 bins were tried: too many bins of the one-piece kernels missed the tolerance near w = 0,
 // where dw / dv is largest.)
 #pragma once
@@ -53,6 +56,7 @@ class RadialTable {
   static constexpr std::size_t kMaxCells = 1 << 16;  // per piece
   static constexpr int kBins = 256;                  // uniform bins of v per piece
   static constexpr int kFastDegree = 7;              // the degree of their polynomials (eight coefficients)
+  static constexpr int kSubBins = 16;                // per bin that misses the tolerance
 
   RadialTable() = default;
 
@@ -145,7 +149,7 @@ class RadialTable {
     const int b = std::min(kBins - 1, static_cast<int>(t));
     const double* c = rows() + (k * kBins + std::size_t(b)) * 8;
     const double value = polynomial(c, t - b);
-    return value == value ? value : (*this)(w);
+    return value == value ? value : rescue(w, t - b, std::int32_t(k * kBins + std::size_t(b)));
   }
 
   /// The uniform bins' evaluation in lanes L, eight points at a time, with the pieces' constants
@@ -188,14 +192,16 @@ class RadialTable {
       const V b = L::floor_below(t, double(kBins - 1));
       std::int32_t at[lanes::kWidth];
       L::store_index(at, L::add(piece_first, b));
-      V value = L::template polynomial_rows<kFastDegree>(rows_, at, L::sub(t, b));
+      const V f = L::sub(t, b);
+      V value = L::template polynomial_rows<kFastDegree>(rows_, at, f);
       const lanes::Mask missed = all & ~L::le(value, value, all);  // NaN: a bin the fit did not meet
       if (missed) {
-        double w[lanes::kWidth], o[lanes::kWidth];
+        double w[lanes::kWidth], in_bin[lanes::kWidth], o[lanes::kWidth];
         L::storeu(w, wv);
+        L::storeu(in_bin, f);
         L::storeu(o, value);
         for (int l = 0; l < lanes::kWidth; ++l)
-          if ((missed >> l) & 1u) o[l] = table_(w[l]);
+          if ((missed >> l) & 1u) o[l] = table_.rescue(w[l], in_bin[l], at[l]);
         value = L::loadu(o);
       }
       out = L::max(zero_, L::keep(all & ~L::le(edge_, wv, all), value));
@@ -279,7 +285,7 @@ class RadialTable {
   // [b, b + 1), where the function is sum_j c_j f^j, f = t - b, j <= kFastDegree, from
   // rows()[8 (k kBins + b)] (64-byte rows): the polynomial through the function at the
   // Chebyshev points of the bin, in powers of f, NaN where it misses the cells by more than the
-  // limit at 17 points between and at the ends.
+  // limit at 17 points between and at the ends; then its sub-bins (rescue()).
   void bin_into(double limit) {
     constexpr double pi = 3.141592653589793238462643383279502884;
     constexpr int n = kFastDegree + 1;
@@ -305,9 +311,11 @@ class RadialTable {
       piece.uniform_scale = kBins / piece.length;
       const double width = piece.length / kBins;
       auto value_at = [&](double v) { return (*this)(piece.top - v * v); };
-      for (int b = 0; b < kBins; ++b) {
+      // The polynomial in f in [0, 1) of the function over v in [from, from + span), and whether
+      // it meets the limit.
+      auto fit = [&](double from, double span, double* into) {
         std::array<double, n> values{}, a{}, in_x{}, c{};
-        for (int i = 0; i < n; ++i) values[i] = value_at((b + 0.5 * (1 + nodes[i])) * width);
+        for (int i = 0; i < n; ++i) values[i] = value_at(from + 0.5 * (1 + nodes[i]) * span);
         for (int j = 0; j < n; ++j) {
           double sum = 0;
           for (int i = 0; i < n; ++i) sum += values[i] * std::cos(pi * j * (i + 0.5) / n);
@@ -320,16 +328,42 @@ class RadialTable {
         double error = 0;
         for (int i = 0; i <= 16; ++i) {
           const double f = i / 16.0;
-          error = std::max(error, std::abs(polynomial(c.data(), f) - value_at((b + f) * width)));
+          error = std::max(error, std::abs(polynomial(c.data(), f) - value_at(from + f * span)));
         }
-        if (error <= limit) std::copy(c.begin(), c.end(), rows + (k * kBins + b) * 8);
+        if (error <= limit) std::copy(c.begin(), c.end(), into);
+        return error <= limit;
+      };
+      for (int b = 0; b < kBins; ++b) {
+        double* row = rows + (k * kBins + b) * 8;
+        if (fit(b * width, width, row)) continue;
+        // A bin that misses: NaN in its row's first coefficient, and in its second the first of
+        // its kSubBins sub-bins (rows in sub_rows_, NaN where they miss too).
+        row[1] = double(sub_rows_.size() / 8);
+        for (int sub = 0; sub < kSubBins; ++sub) {
+          sub_rows_.resize(sub_rows_.size() + 8, std::numeric_limits<double>::quiet_NaN());
+          fit((b + double(sub) / kSubBins) * width, width / kSubBins, sub_rows_.data() + sub_rows_.size() - 8);
+        }
       }
     }
   }
 
+  // The function at w whose bin (row at, position f in it) missed the tolerance: from its
+  // sub-bins, or from the cells.
+  double rescue(double w, double f, std::int32_t at) const {
+    const double first = rows()[8 * std::ptrdiff_t(at) + 1];
+    if (first >= 0) {
+      const double g = f * kSubBins;
+      const int sub = std::min(kSubBins - 1, static_cast<int>(g));
+      const double value = polynomial(sub_rows_.data() + (std::size_t(first) + std::size_t(sub)) * 8, g - sub);
+      if (value == value) return value;
+    }
+    return (*this)(w);
+  }
+
   std::vector<double> breaks_;
   std::vector<Piece> pieces_;
-  std::vector<double> bins_;  // 8 kBins per piece, from the first 64-byte boundary (rows())
+  std::vector<double> bins_;      // 8 kBins per piece, from the first 64-byte boundary (rows())
+  std::vector<double> sub_rows_;  // 8 kSubBins per bin that missed
   const double* rows() const {
     const auto address = reinterpret_cast<std::uintptr_t>(bins_.data());
     return bins_.data() + ((64 - address % 64) % 64) / sizeof(double);
