@@ -88,7 +88,7 @@ void rows_of(double y, double reach, const ImageGeometry& g, ProjectionMethod me
 
 // Rows of pixels a task owns: rows first..last, whose values start at `out` (nx * fields per
 // row) and sums at `sums` (nx per row, or null), with scratch room for two rows of edges and
-// for a row's w and columns.
+// the pencil's batch.
 struct PencilBatch;
 struct ImageRun {
   Index first, last;
@@ -101,6 +101,14 @@ struct ImageRun {
   double* fluxes;         // nx + 2 values
   ColumnTables::EdgeScratch* scratch;
   PencilBatch* batch;
+
+  // amount times a particle's coefficients c (nf of them) added to pixel (ix, iy), and times its
+  // weight to the pixel's sum.
+  void add(Index nx, Index nf, Index iy, Index ix, const double* c, double weight, double amount) const {
+    double* o = out + ((iy - first) * nx + ix) * nf;
+    for (Index f = 0; f < nf; ++f) o[f] += c[f] * amount;
+    if (sums) sums[(iy - first) * nx + ix] += weight * amount;
+  }
 };
 
 // The pencil's pixels of a task, particle after particle and row after row, waiting for their
@@ -148,13 +156,8 @@ SPHCORE_ALWAYS_INLINE void flush_pencil(const RadialTable::Lanes<Lanes>& column,
         Lanes::store_n(row + l, Lanes::add(Lanes::load_n(row + l, s.count - l), amount), s.count - l);
       }
     } else {
-      for (Index l = 0; l < s.count; ++l) {
-        if (!(F[l] > 0)) continue;
-        const double amount = F[l] * s.scale;
-        double* out = run.out + ((s.iy - run.first) * nx + s.i0 + l) * nf;
-        for (Index f = 0; f < nf; ++f) out[f] += s.c[f] * amount;
-        if (run.sums) run.sums[(s.iy - run.first) * nx + s.i0 + l] += s.weight * amount;
-      }
+      for (Index l = 0; l < s.count; ++l)
+        if (F[l] > 0) run.add(nx, nf, s.iy, s.i0 + l, s.c, s.weight, F[l] * s.scale);
     }
   }
   batch.size = 0;
@@ -188,11 +191,7 @@ SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const RadialT
     k_first = clamped_index(std::ceil((lo_x - reach - px) / L));
     k_last = clamped_index(std::floor((lo_x + double(nx) * dx + reach - px) / L));
   }
-  auto add = [&](Index iy, Index ix, double amount) {
-    double* out = run.out + ((iy - run.first) * nx + ix) * nf;
-    for (Index f = 0; f < nf; ++f) out[f] += c[f] * amount;
-    if (run.sums) run.sums[(iy - run.first) * nx + ix] += weight * amount;
-  };
+  auto add = [&](Index iy, Index ix, double amount) { run.add(nx, nf, iy, ix, c, weight, amount); };
   // The run's rows that the support reaches.
   const Index r0 = std::max(run.first, clamped_index(std::floor((py - reach - lo_y) / dy)));
   const Index r1 = std::min(run.last, clamped_index(std::floor((py + reach - lo_y) / dy)));
@@ -359,6 +358,8 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
                                    &batch};
         auto visit = [&](auto method_tag, auto lanes_type) {
           const auto column = tables.template column_lanes<decltype(lanes_type)>();
+          batch.size = 0;  // nothing left by a task that failed
+          batch.segments.clear();
           const Index e_end = task_start[task + 1];
           for (Index e = task_start[task]; e < e_end; ++e) {
             // The particles of a task lie anywhere in the arrays: fetch those a few entries on
