@@ -135,17 +135,11 @@ struct PencilBatch {
 // The columns of the batch's w, added to the rows of `run` (nx pixels of nf values a row), and
 // the batch emptied.
 template <class Lanes>
-SPHCORE_ALWAYS_INLINE void flush_pencil(const RadialTable::Lanes<Lanes>& column, const ImageRun& run, Index nx,
-                                        Index nf) {
+SPHCORE_ALWAYS_INLINE void flush_pencil(const ColumnTables& tables, const ImageRun& run, Index nx, Index nf) {
   using V = typename Lanes::V;
   PencilBatch& batch = *run.batch;
-  const double* w = batch.w.data();
-  double* values = batch.values.data();
-  V value;
-  for (Index l = 0; l < batch.size; l += lanes::kWidth) {
-    column(Lanes::loadu(w + l), value);
-    Lanes::storeu(values + l, value);
-  }
+  const double* values = batch.values.data();
+  tables.template columns<Lanes>(batch.w.data(), batch.values.data(), batch.size);
   for (const PencilBatch::Segment& s : batch.segments) {
     const double* F = values + s.at;
     if (nf == 1 && !run.sums) {
@@ -179,9 +173,8 @@ SPHCORE_ALWAYS_INLINE void row_line_fluxes(const ColumnTables& tables, const dou
 // its images along x; the pencil's columns, and the points of the pixel method's edges, eight at
 // a time in lanes L.
 template <ProjectionMethod Method, class Lanes>
-SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const RadialTable::Lanes<Lanes>& column,
-                                       const ImageGeometry& g, const ImageRun& run, double px, double py, double h,
-                                       const double* c, Index nf, double weight) {
+SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const ImageGeometry& g, const ImageRun& run,
+                                       double px, double py, double h, const double* c, Index nf, double weight) {
   using V = typename Lanes::V;
   const double R = tables.radius(), reach = R * h, inverse_h = 1 / h;
   const double lo_x = g.lo[0], dx = g.spacing[0], L = g.period[0], lo_y = g.lo[1], dy = g.spacing[1];
@@ -213,7 +206,7 @@ SPHCORE_ALWAYS_INLINE void project_run(const ColumnTables& tables, const RadialT
         // of 64-bit integers to doubles.
         const Index count = i1 - i0 + 1;
         PencilBatch& batch = *run.batch;
-        if (batch.size + count > batch.capacity) flush_pencil<Lanes>(column, run, nx, nf);
+        if (batch.size + count > batch.capacity) flush_pencil<Lanes>(tables, run, nx, nf);
         const V first = Lanes::set1(double(i0) + 0.5), origin = Lanes::set1(lo_x), step = Lanes::set1(dx);
         const V centre = Lanes::set1(x), per_h = Lanes::set1(inverse_h), v2_lanes = Lanes::set1(v2);
         double* w = batch.w.data() + batch.size;
@@ -357,7 +350,6 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
                                    &edge_scratch,
                                    &batch};
         auto visit = [&](auto method_tag, auto lanes_type) {
-          const auto column = tables.template column_lanes<decltype(lanes_type)>();
           batch.size = 0;  // nothing left by a task that failed
           batch.segments.clear();
           const Index e_end = task_start[task + 1];
@@ -373,11 +365,11 @@ bool project(const Kernel& kernel, const ProjectedParticles& p, const ImageGeome
             }
             const Index entry = entries[e], j = images.particle[entry];
             detail::project_run<decltype(method_tag)::value, decltype(lanes_type)>(
-                tables, column, g, run, p.x[j], p.y[j] + images.shift[entry], h_of(j), p.coefficients + j * nf, nf,
+                tables, g, run, p.x[j], p.y[j] + images.shift[entry], h_of(j), p.coefficients + j * nf, nf,
                 p.weights ? p.weights[j] : 0.0);
           }
           if constexpr (decltype(method_tag)::value == ProjectionMethod::pencil)
-            detail::flush_pencil<decltype(lanes_type)>(column, run, nx, nf);
+            detail::flush_pencil<decltype(lanes_type)>(tables, run, nx, nf);
         };
         using Pencil = std::integral_constant<ProjectionMethod, ProjectionMethod::pencil>;
         using Pixel = std::integral_constant<ProjectionMethod, ProjectionMethod::pixel>;

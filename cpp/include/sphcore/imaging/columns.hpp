@@ -109,12 +109,6 @@ class ColumnTables {
   SPHCORE_ALWAYS_INLINE void columns(const double* w, double* out, Index n) const {
     column_.template fast_many<L>(w, out, n, radius2_);
   }
-  /// F (>= 0) at the lanes of w (finite, >= 0) into out: column_lanes<L>()(w, out), set up
-  /// once per loop.
-  template <class L>
-  SPHCORE_ALWAYS_INLINE RadialTable::Lanes<L> column_lanes() const {
-    return RadialTable::Lanes<L>(column_, radius2_);
-  }
 
   /// Room for the points of edges(): its quadratures' points, in batches.
   struct EdgeScratch {

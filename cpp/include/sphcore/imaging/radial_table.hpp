@@ -20,14 +20,13 @@
 // eight coefficients are one 64-byte row, so eight points go through one pass of lanes
 // (pairs/lanes.hpp) with their rows loaded and transposed in registers (with AVX-512 gathers
 // made the pencil image 1.7 times slower, with AVX2 several times), then Estrin's scheme, whose
-// products do not wait on each other, in lanes and in scalar loops alike. Bins that do not meet the
-// tolerance (the few near a singular point, or where a peaked function changes faster than a
+// products do not wait on each other, in lanes and in scalar loops alike. Bins that do not meet
+// the tolerance (the few near a singular point, or where a peaked function changes faster than a
 // bin) hold NaN, and the points that fall in them are evaluated from the bin's 16 sub-bins,
 // fitted in the same way, or from the cells where a sub-bin misses too (the one that holds the
 // singular point): at 1e5 particles, 5 % of the pencil's lanes of eight held such a point, and
-// the cells alone cost it 10 % of its time. (Cubics in
-// 4,096 bins were tried: too many bins of the one-piece kernels missed the tolerance near w = 0,
-// where dw / dv is largest.)
+// the cells alone cost it 10 % of its time. (Cubics in 4,096 bins were tried: too many bins of
+// the one-piece kernels missed the tolerance near w = 0, where dw / dv is largest.)
 #pragma once
 
 #include <algorithm>
